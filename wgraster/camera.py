@@ -1,0 +1,208 @@
+"""Cameras: a view matrix (world -> camera, OpenGL-style: x right, y up, looking down -z)
+and a projection to WebGPU clip space (z in [0, 1]). The matrices are exactly what the
+kernels use."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+MAX_SIZE = 16384  # largest image side in pixels
+
+
+def _vec3(v: ArrayLike, what: str) -> np.ndarray:
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be three finite numbers, got {v!r}")
+    return a
+
+
+def check_size(width: int, height: int) -> tuple[int, int]:
+    """Validate an image size; returns it as ints."""
+    w, h = int(width), int(height)
+    if w != width or h != height or not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+        raise ValueError(
+            f"image size must be whole numbers in 1..{MAX_SIZE}, got {width!r}x{height!r}"
+        )
+    return w, h
+
+
+def look_at_matrix(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> np.ndarray:
+    """World -> camera matrix of a camera at ``eye`` looking at ``target``."""
+    e, t, u = _vec3(eye, "eye"), _vec3(target, "target"), _vec3(up, "up")
+    f = t - e
+    if np.linalg.norm(f) == 0:
+        raise ValueError("eye and target coincide")
+    f /= np.linalg.norm(f)
+    s = np.cross(f, u)
+    if np.linalg.norm(s) < 1e-12:
+        raise ValueError("up vector is parallel to the viewing direction")
+    s /= np.linalg.norm(s)
+    v = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, v, -f
+    m[:3, 3] = -m[:3, :3] @ e
+    return m
+
+
+def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """Right-handed perspective to WebGPU clip space; ``fov_y`` in degrees."""
+    if not (0 < fov_y < 180):
+        raise ValueError(f"fov_y must be in (0, 180) degrees, got {fov_y!r}")
+    _check_range(near, far)
+    f = 1.0 / np.tan(np.radians(fov_y) / 2)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = far / (near - far)
+    m[2, 3] = near * far / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def orthographic_matrix(half_width: float, half_height: float, near: float, far: float) -> np.ndarray:
+    """Parallel projection of the box |x| <= half_width, |y| <= half_height, -far <= z <= -near."""
+    if not (half_width > 0 and half_height > 0):
+        raise ValueError("orthographic extents must be positive")
+    if not (np.isfinite(near) and np.isfinite(far) and far > near):
+        raise ValueError(f"need far > near, got near={near!r}, far={far!r}")
+    m = np.eye(4)
+    m[0, 0] = 1.0 / half_width
+    m[1, 1] = 1.0 / half_height
+    m[2, 2] = 1.0 / (near - far)
+    m[2, 3] = near / (near - far)
+    return m
+
+
+def _check_range(near: float, far: float) -> None:
+    if not (np.isfinite(near) and np.isfinite(far) and 0 < near < far):
+        raise ValueError(f"need 0 < near < far, got near={near!r}, far={far!r}")
+
+
+# OpenCV camera axes (x right, y down, z forward) <-> OpenGL camera axes (x right, y up, -z).
+_CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass
+class Camera:
+    """A pinhole or parallel camera.
+
+    ``view_matrix`` maps world to camera coordinates (camera looks down -z);
+    ``projection_matrix`` maps camera coordinates to WebGPU clip space.
+    """
+
+    view_matrix: np.ndarray
+    projection_matrix: np.ndarray
+    width: int
+    height: int
+    near: float
+    far: float
+    orthographic: bool = False
+
+    def __post_init__(self) -> None:
+        self.width, self.height = check_size(self.width, self.height)
+        self.view_matrix = np.asarray(self.view_matrix, dtype=np.float64).reshape(4, 4)
+        self.projection_matrix = np.asarray(self.projection_matrix, dtype=np.float64).reshape(4, 4)
+        if not (np.all(np.isfinite(self.view_matrix)) and np.all(np.isfinite(self.projection_matrix))):
+            raise ValueError("camera matrices must be finite")
+
+    @classmethod
+    def look_at(cls, eye: ArrayLike, target: ArrayLike = (0, 0, 0), up: ArrayLike = (0, 1, 0),
+                fov_y: float = 45.0, width: int = 640, height: int = 480,
+                near: float = 0.1, far: float = 100.0) -> Camera:
+        """Perspective camera at ``eye`` looking at ``target``; ``fov_y`` is the vertical field
+        of view in degrees."""
+        w, h = check_size(width, height)
+        return cls(look_at_matrix(eye, target, up), perspective_matrix(fov_y, w / h, near, far),
+                   w, h, near, far)
+
+    @classmethod
+    def orthographic_look_at(cls, eye: ArrayLike, target: ArrayLike = (0, 0, 0),
+                             up: ArrayLike = (0, 1, 0), height_extent: float = 2.0,
+                             width: int = 640, height: int = 480, near: float = 0.1,
+                             far: float = 100.0) -> Camera:
+        """Parallel projection; ``height_extent`` is the world-space height of the view."""
+        w, h = check_size(width, height)
+        hh = height_extent / 2
+        return cls(look_at_matrix(eye, target, up), orthographic_matrix(hh * w / h, hh, near, far),
+                   w, h, near, far, orthographic=True)
+
+    @classmethod
+    def from_cop_vrp(cls, cop: ArrayLike, vrp: ArrayLike, vup: ArrayLike, d: float = 1.0,
+                     fov_y: float | None = None, h: float | None = None, width: int = 640,
+                     height: int = 480, near: float = 0.1, far: float = 100.0) -> Camera:
+        """The course notes' camera: centre of projection COP (the eye), view reference point
+        VRP (the target), view-up vector VUP, focal distance ``d`` and either the field of view
+        ``fov_y`` (degrees) or the half-height ``h = tan(fov_y / 2) * d`` of the screen window."""
+        if (fov_y is None) == (h is None):
+            raise ValueError("give exactly one of fov_y or h")
+        if not d > 0:
+            raise ValueError(f"focal distance d must be positive, got {d!r}")
+        if fov_y is None:
+            fov_y = float(np.degrees(2 * np.arctan(h / d)))
+        return cls.look_at(cop, vrp, vup, fov_y, width, height, near, far)
+
+    @classmethod
+    def from_intrinsics(cls, K: ArrayLike, width: int, height: int, pose: ArrayLike | None = None,
+                        near: float = 0.1, far: float = 100.0) -> Camera:
+        """OpenCV pinhole camera. ``K`` is the 3x3 intrinsic matrix in pixels with the centre of
+        the top-left pixel at (0, 0); ``pose`` is the 4x4 camera-to-world matrix in OpenCV axes
+        (x right, y down, z forward); identity when omitted."""
+        w, h = check_size(width, height)
+        k = np.asarray(K, dtype=np.float64).reshape(3, 3)
+        _check_range(near, far)
+        fx, s, cx, fy, cy = k[0, 0], k[0, 1], k[0, 2], k[1, 1], k[1, 2]
+        if not (fx > 0 and fy > 0):
+            raise ValueError("K must have positive focal lengths")
+        pose_m = np.eye(4) if pose is None else np.asarray(pose, dtype=np.float64).reshape(4, 4)
+        view = _CV_TO_GL @ np.linalg.inv(pose_m)
+        # Pixel centre (u, v) in OpenCV is at (u + 0.5, v + 0.5) in wgraster's convention.
+        proj = np.zeros((4, 4))
+        proj[0, 0] = 2 * fx / w
+        proj[0, 1] = -2 * s / w
+        proj[0, 2] = 1 - 2 * (cx + 0.5) / w
+        proj[1, 1] = 2 * fy / h
+        proj[1, 2] = 2 * (cy + 0.5) / h - 1
+        proj[2, 2] = far / (near - far)
+        proj[2, 3] = near * far / (near - far)
+        proj[3, 2] = -1.0
+        return cls(view, proj, w, h, near, far)
+
+    @property
+    def eye(self) -> np.ndarray:
+        """Camera position in world space."""
+        return np.linalg.inv(self.view_matrix)[:3, 3]
+
+    @property
+    def forward(self) -> np.ndarray:
+        """Unit viewing direction in world space."""
+        f = -self.view_matrix[2, :3]
+        return f / np.linalg.norm(f)
+
+    @property
+    def intrinsics(self) -> np.ndarray:
+        """OpenCV K matrix of a perspective camera (top-left pixel centre at (0, 0))."""
+        if self.orthographic:
+            raise ValueError("an orthographic camera has no pinhole intrinsics")
+        p, w, h = self.projection_matrix, self.width, self.height
+        fx, fy = p[0, 0] * w / 2, p[1, 1] * h / 2
+        cx = (1 - p[0, 2]) * w / 2 - 0.5
+        cy = (1 + p[1, 2]) * h / 2 - 0.5
+        return np.array([[fx, -p[0, 1] * w / 2, cx], [0, fy, cy], [0, 0, 1.0]])
+
+    def to_dict(self) -> dict:
+        """The camera as JSON-ready data (both pose conventions, K, near/far, size)."""
+        cam_to_world_gl = np.linalg.inv(self.view_matrix)
+        d = {
+            "width": self.width, "height": self.height, "near": self.near, "far": self.far,
+            "orthographic": self.orthographic,
+            "view_matrix": self.view_matrix.tolist(),
+            "projection_matrix": self.projection_matrix.tolist(),
+            "cam_to_world_opengl": cam_to_world_gl.tolist(),
+            "cam_to_world_opencv": (cam_to_world_gl @ _CV_TO_GL).tolist(),
+        }
+        if not self.orthographic:
+            d["K"] = self.intrinsics.tolist()
+        return d

@@ -1,0 +1,117 @@
+"""Adapter choice, required features and limits, and the "no Vulkan driver" message."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import wgpu
+
+INSTALL_HINT = (
+    "wgraster found no usable Vulkan adapter. On Debian/Ubuntu install the CPU driver "
+    "(lavapipe) with:\n    sudo apt-get install -y mesa-vulkan-drivers\n"
+    "or install your GPU's Vulkan driver."
+)
+
+REQUIRED_FEATURES = ("shader-int64",)
+OPTIONAL_FEATURES = ("shader-int64-atomic-min-max", "timestamp-query")
+
+
+class NoAdapterError(RuntimeError):
+    """No Vulkan adapter matches the request (or none exists at all)."""
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    """What the renderer runs on."""
+
+    name: str
+    adapter_type: str
+    backend: str
+    driver: str
+    features: frozenset[str]
+    vis64: bool  # 64-bit atomicMin/Max visibility buffer in use
+    timestamps: bool
+
+    @property
+    def visibility_path(self) -> str:
+        if self.vis64:
+            return "64-bit atomicMax (depth << 32 | id)"
+        return "two-phase 32-bit (depth pass, then id pass)"
+
+
+def _matches(adapter: wgpu.GPUAdapter, want: str) -> bool:
+    info = adapter.info
+    kind = info.get("adapter_type", "")
+    if want == "cpu":
+        return kind == "CPU"
+    if want == "gpu":
+        return kind in ("DiscreteGPU", "IntegratedGPU", "VirtualGPU")
+    return want.lower() in info.get("device", "").lower()
+
+
+def select_adapter(device: str | None = None) -> wgpu.GPUAdapter:
+    """Pick a Vulkan adapter: ``"cpu"``, ``"gpu"``, a substring of its name, or ``None``.
+
+    ``None`` reads the environment variable ``WGRASTER_DEVICE`` and otherwise takes a GPU
+    when there is one, lavapipe when not.
+    """
+    want = (device or os.environ.get("WGRASTER_DEVICE") or "").strip().lower()
+    try:
+        adapters = [
+            a for a in wgpu.gpu.enumerate_adapters_sync()
+            if a.info.get("backend_type") == "Vulkan"
+            and all(f in a.features for f in REQUIRED_FEATURES)
+        ]
+    except Exception as exc:  # wgpu-native raises plain errors when no loader exists
+        raise NoAdapterError(f"{INSTALL_HINT}\n(wgpu said: {exc})") from None
+    if not adapters:
+        raise NoAdapterError(INSTALL_HINT)
+    if want:
+        chosen = [a for a in adapters if _matches(a, want)]
+        if not chosen:
+            names = ", ".join(a.info.get("device", "?") for a in adapters)
+            raise NoAdapterError(f"no Vulkan adapter matches {want!r}; available: {names}")
+        return chosen[0]
+    gpus = [a for a in adapters if _matches(a, "gpu")]
+    return (gpus or adapters)[0]
+
+
+def open_device(
+    adapter: wgpu.GPUAdapter, vis64: bool | None = None
+) -> tuple[wgpu.GPUDevice, DeviceInfo]:
+    """Create a device with the features and limits the passes need.
+
+    ``vis64=None`` uses 64-bit atomics when the adapter has them; ``False`` forces the
+    32-bit two-phase path (tests compare the two).
+    """
+    has64 = "shader-int64-atomic-min-max" in adapter.features
+    if vis64 is None:
+        vis64 = has64
+    elif vis64 and not has64:
+        raise NoAdapterError("this adapter has no shader-int64-atomic-min-max feature")
+    features = list(REQUIRED_FEATURES)
+    if vis64:
+        features.append("shader-int64-atomic-min-max")
+    timestamps = "timestamp-query" in adapter.features
+    if timestamps:
+        features.append("timestamp-query")
+    lim = adapter.limits
+    limits = {
+        "max-storage-buffer-binding-size": lim["max-storage-buffer-binding-size"],
+        "max-buffer-size": lim["max-buffer-size"],
+        "max-storage-buffers-per-shader-stage": min(16, lim["max-storage-buffers-per-shader-stage"]),
+    }
+    device = adapter.request_device_sync(
+        label="wgraster", required_features=features, required_limits=limits
+    )
+    info = adapter.info
+    return device, DeviceInfo(
+        name=info.get("device", "?"),
+        adapter_type=info.get("adapter_type", "?"),
+        backend=info.get("backend_type", "?"),
+        driver=info.get("description", ""),
+        features=frozenset(adapter.features),
+        vis64=vis64,
+        timestamps=timestamps,
+    )

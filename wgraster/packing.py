@@ -1,0 +1,118 @@
+"""Host-side images of the WGSL structs in ``wgsl/shared/types.wgsl`` (byte for byte)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .camera import Camera
+from .scene import (SHADING_MODES, AmbientLight, DirectionalLight, Light, Material, PointLight,
+                    SpotLight)
+
+FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
+CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
+INSTANCE_WORDS = 36
+MATERIAL_WORDS = 20
+LIGHT_WORDS = 20
+RECORD_BYTES = 64      # struct RasterTri
+STATUS_WORDS = 8
+STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
+STATUS_TILES, STATUS_NONFINITE = 4, 5
+FAIL_RECORDS, FAIL_LIST = 1, 2
+TILE = 16              # must match TILE in types.wgsl
+GUARD_PX = 16384.0     # guard band half-extent in pixels around the image centre
+
+
+def mat_cols(m: np.ndarray) -> np.ndarray:
+    """A 4x4 matrix as 16 float32 in WGSL's column-major order."""
+    return np.asarray(m, dtype=np.float32).T.ravel()
+
+
+def pack_rgba8(rgba) -> int:
+    b = np.round(np.clip(np.asarray(rgba, dtype=np.float64), 0, 1) * 255).astype(np.uint32)
+    return int(b[0] | (b[1] << 8) | (b[2] << 16) | (b[3] << 24))
+
+
+def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
+               record_capacity: int, list_capacity: int) -> np.ndarray:
+    """struct Frame as 64 uint32 words."""
+    w = np.zeros(FRAME_BYTES // 4, dtype=np.uint32)
+    f = w.view(np.float32)
+    f[0:16] = mat_cols(camera.projection_matrix @ camera.view_matrix)
+    f[16:32] = mat_cols(camera.view_matrix)
+    f[32:35] = camera.eye
+    f[35] = 0.0 if camera.orthographic else 1.0
+    f[36:39] = camera.forward
+    ambient = np.zeros(3)
+    for light in lights:
+        if isinstance(light, AmbientLight):
+            ambient += np.asarray(light.color, dtype=np.float64) * light.intensity
+    f[40:43] = ambient
+    f[44] = 2.0 * GUARD_PX / camera.width
+    f[45] = 2.0 * GUARD_PX / camera.height
+    tiles_x = -(-camera.width // TILE)
+    tiles_y = -(-camera.height // TILE)
+    w[48:52] = (camera.width, camera.height, tiles_x, tiles_y)
+    w[52] = sum(not isinstance(light, AmbientLight) for light in lights)
+    w[53] = small_dim
+    w[54] = record_capacity
+    w[55] = list_capacity
+    w[56] = pack_rgba8(background)
+    w[57] = tiles_x * tiles_y
+    return w
+
+
+def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:
+    """One struct Chunk (start, count) per 256 bytes."""
+    w = np.zeros((max(len(chunks), 1), CHUNK_STRIDE // 4), dtype=np.uint32)
+    for i, (start, count) in enumerate(chunks):
+        w[i, 0:2] = start, count
+    return w.ravel()
+
+
+def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offsets: list[int],
+                   node_index: list[int]) -> np.ndarray:
+    w = np.zeros((max(len(models), 1), INSTANCE_WORDS), dtype=np.uint32)
+    f = w.view(np.float32)
+    for i, m in enumerate(models):
+        f[i, 0:16] = mat_cols(m)
+        f[i, 16:32] = mat_cols(np.linalg.inv(m).T)
+        w[i, 32:35] = material_index[i], tri_offsets[i], node_index[i]
+    return w.ravel()
+
+
+def pack_materials(materials: list[Material]) -> np.ndarray:
+    w = np.zeros((max(len(materials), 1), MATERIAL_WORDS), dtype=np.uint32)
+    f = w.view(np.float32)
+    for i, m in enumerate(materials):
+        f[i, 0:3] = m.color
+        f[i, 4:7] = m.specular
+        f[i, 8:11] = m.emission
+        f[i, 12:16] = m.ka, m.kd, m.ks, m.shininess
+        w[i, 16] = SHADING_MODES.index(m.shading)
+        w[i, 17] = 0 if m.double_sided else 1
+        w[i, 18] = 1 if m.double_sided else 0
+    return w.ravel()
+
+
+def pack_lights(lights: list[Light]) -> np.ndarray:
+    """Every non-ambient light (ambient ones are summed into Frame.ambient)."""
+    direct = [light for light in lights if not isinstance(light, AmbientLight)]
+    w = np.zeros((max(len(direct), 1), LIGHT_WORDS), dtype=np.uint32)
+    f = w.view(np.float32)
+    for i, light in enumerate(direct):
+        f[i, 0:3] = np.asarray(light.color, dtype=np.float64) * light.intensity
+        if isinstance(light, DirectionalLight):
+            f[i, 8:11] = light.direction
+            w[i, 16] = 0
+            continue
+        f[i, 4:7] = light.position
+        f[i, 15] = 1.0 if light.falloff else 0.0
+        if isinstance(light, PointLight):
+            w[i, 16] = 1
+        elif isinstance(light, SpotLight):
+            f[i, 8:11] = light.direction
+            f[i, 12] = np.cos(np.radians(light.inner_angle))
+            f[i, 13] = np.cos(np.radians(light.outer_angle))
+            f[i, 14] = light.exponent
+            w[i, 16] = 2
+    return w.ravel()

@@ -1,0 +1,317 @@
+"""Renderer: owns the device, buffers and pipelines; uploads a scene, runs the frame plan,
+grows buffers and re-runs on overflow, and reads the outputs back."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+
+import numpy as np
+import wgpu
+
+from . import packing as pk
+from .camera import Camera
+from .device import DeviceInfo, open_device, select_adapter
+from .frame import Frame
+from .plan import Clear, Dispatch, Step, build_plan
+from .scene import Material, Scene
+from .shaders import PipelineCache
+
+OUTPUTS = ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id")
+DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
+# output name -> (buffer, bytes per pixel)
+_OUT_BUFFERS = {
+    "color": ("out_color", 4), "color_linear": ("out_linear", 16), "depth": ("out_depth", 4),
+    "normal": ("out_normal", 12), "triangle_id": ("out_ids", 8), "instance_id": ("out_ids", 8),
+}
+MAX_CHUNK = 1 << 22    # triangles per setup chunk
+_STORAGE = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
+_UNIFORM = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+
+
+class Renderer:
+    """Renders ``Scene`` objects with the WGSL compute pipeline.
+
+    ``device``: ``"cpu"`` (lavapipe), ``"gpu"``, a substring of the adapter name, or ``None``
+    (environment variable ``WGRASTER_DEVICE``, else a GPU if present, else lavapipe).
+    ``vis64``: force (True) or forbid (False) the 64-bit-atomic visibility buffer.
+    ``small_dim``: triangles whose pixel bounding box is at most this many pixels wide and tall
+    are rasterized one per thread; larger ones go through the tiles.
+    """
+
+    def __init__(self, device: str | None = None, *, vis64: bool | None = None,
+                 small_dim: int = 8, chunk_triangles: int = MAX_CHUNK):
+        self.device, self.info = open_device(select_adapter(device), vis64)
+        self.info: DeviceInfo
+        self.pipelines = PipelineCache(self.device)
+        self.small_dim = int(small_dim)
+        self.chunk_triangles = int(chunk_triangles)
+        self.record_capacity = 1 << 12
+        self.list_capacity = 1 << 14
+        self.max_binding = int(self.device.limits["max-storage-buffer-binding-size"])
+        self.retries = 0            # frames re-run after an overflow (tests read this)
+        self.uploads = 0            # geometry uploads (tests read this)
+        self._buffers: dict[str, wgpu.GPUBuffer] = {}
+        self._bind_groups: dict = {}
+        self._geometry_key: tuple | None = None
+        self._num_vertices = 0
+        self._num_triangles = 0
+        self._query_set = None
+
+    # -- context manager -------------------------------------------------------------------
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release every GPU buffer (the device goes with the object)."""
+        for b in self._buffers.values():
+            b.destroy()
+        self._buffers.clear()
+        self._bind_groups.clear()
+        self._geometry_key = None
+
+    @property
+    def gpu_bytes(self) -> int:
+        """Bytes of GPU buffers wgraster holds right now."""
+        return sum(b.size for b in self._buffers.values())
+
+    # -- buffers -----------------------------------------------------------------------------
+    def _buffer(self, name: str, size: int, usage: int = _STORAGE, exact: bool = False) -> wgpu.GPUBuffer:
+        size = max(16, -(-int(size) // 16) * 16)
+        b = self._buffers.get(name)
+        if b is None or b.size < size or (exact and b.size != size):
+            if b is not None:
+                b.destroy()
+            b = self.device.create_buffer(label=name, size=size, usage=usage)
+            self._buffers[name] = b
+            self._bind_groups.clear()
+        return b
+
+    def _upload(self, name: str, data: np.ndarray, exact: bool = False) -> None:
+        data = np.ascontiguousarray(data)
+        usage = _UNIFORM if name in ("frame", "chunk") else _STORAGE
+        b = self._buffer(name, data.nbytes, usage, exact=exact)
+        if data.nbytes:
+            self.device.queue.write_buffer(b, 0, data)
+
+    def _upload_geometry(self, scene: Scene) -> list[int]:
+        """Upload positions, normals, faces and vertex->instance of every mesh node, only when
+        the set of meshes changed. Returns each mesh node's first global triangle index."""
+        nodes = [n for n in scene.nodes if n.mesh is not None]
+        offsets = np.cumsum([0] + [n.mesh.num_triangles for n in nodes]).tolist()
+        key = tuple(n.mesh.version for n in nodes)
+        if key == self._geometry_key:
+            return offsets[:-1]
+        nv = sum(len(n.mesh.positions) for n in nodes)
+        nt = offsets[-1]
+        if nt * 12 > self.max_binding or nv * 16 > self.max_binding:
+            raise ValueError(
+                f"scene too large: {nt} triangles / {nv} vertices; this adapter binds at most "
+                f"{self.max_binding // 12} triangles and {self.max_binding // 16} vertices")
+        pos = np.zeros((nv, 4), np.float32)
+        nrm = np.zeros((nv, 4), np.float32)
+        faces = np.zeros((nt, 3), np.uint32)
+        vinst = np.zeros(nv, np.uint32)
+        v = 0
+        for i, n in enumerate(nodes):
+            m = n.mesh
+            k = len(m.positions)
+            pos[v:v + k, :3] = m.positions
+            nrm[v:v + k, :3] = m.normals
+            faces[offsets[i]:offsets[i + 1]] = m.faces + v
+            vinst[v:v + k] = i
+            v += k
+        for name, data in (("positions", pos), ("normals", nrm), ("faces", faces),
+                           ("vert_instance", vinst)):
+            self._upload(name, data, exact=True)
+        for name in ("world_pos", "world_normal", "clip"):
+            self._buffer(name, nv * 16, exact=True)
+        self._geometry_key = key
+        self._num_vertices, self._num_triangles = nv, nt
+        self.uploads += 1
+        return offsets[:-1]
+
+    def _upload_frame(self, scene: Scene, camera: Camera, tri_offsets: list[int],
+                      chunks: list[tuple[int, int]]) -> None:
+        """Per-frame data: camera and capacities, chunks, instances, materials, lights."""
+        nodes = [(i, n) for i, n in enumerate(scene.nodes) if n.mesh is not None]
+        materials: list[Material] = []
+        mat_index: dict[int, int] = {}
+        models, mats = [], []
+        for _, n in nodes:
+            if id(n.material) not in mat_index:
+                mat_index[id(n.material)] = len(materials)
+                materials.append(n.material)
+            mats.append(mat_index[id(n.material)])
+            m = n.world_transform()
+            if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:3, :3])) < 1e-300:
+                raise ValueError(f"node {n.name or '?'} has a non-finite or singular transform")
+            models.append(m)
+        self._upload("frame", pk.pack_frame(camera, scene.lights, scene.background,
+                                            self.small_dim, self.record_capacity,
+                                            self.list_capacity))
+        self._upload("chunk", pk.pack_chunks(chunks))
+        self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes]))
+        self._upload("materials", pk.pack_materials(materials))
+        self._upload("lights", pk.pack_lights(scene.lights))
+
+    def _frame_buffers(self, width: int, height: int) -> None:
+        n = width * height
+        ntiles = -(-width // pk.TILE) * -(-height // pk.TILE)
+        self._buffer("vis", n * 8, exact=True)
+        for name, bpp in set(_OUT_BUFFERS.values()):
+            self._buffer(name, n * bpp, exact=True)
+        for name in ("tile_count", "tile_fill", "tile_offset", "tile_queue"):
+            self._buffer(name, ntiles * 4, exact=True)
+        self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
+        self._buffer("tile_list", self.list_capacity * 4)
+        self._buffer("status", pk.STATUS_WORDS * 4)
+        self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
+        for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
+                     "world_normal", "clip"):
+            self._buffer(name, 16)
+
+    # -- execution ---------------------------------------------------------------------------
+    def _bind_group(self, pipeline, step: Dispatch, index: int) -> wgpu.GPUBindGroup:
+        key = (step.name, step.defines, index, step.groups[index])
+        bg = self._bind_groups.get(key)
+        if bg is None:
+            entries = []
+            for slot, bind in enumerate(step.groups[index]):
+                buf = self._buffers[bind.buffer]
+                size = buf.size - bind.offset if bind.size is None else bind.size
+                entries.append({"binding": slot, "resource": {
+                    "buffer": buf, "offset": bind.offset, "size": size}})
+            bg = self.device.create_bind_group(
+                layout=pipeline.get_bind_group_layout(index), entries=entries)
+            self._bind_groups[key] = bg
+        return bg
+
+    def _execute(self, steps: list[Step], reads: list[str]) -> tuple[dict[str, bytes], dict[str, float]]:
+        """Record and submit the plan, then copy ``reads`` (buffer names) back to the host."""
+        dev = self.device
+        dispatches = [s for s in steps if isinstance(s, Dispatch)]
+        use_ts = self.info.timestamps
+        if use_ts:
+            count = 2 * len(dispatches)
+            if self._query_set is None or self._query_set.count < count:
+                self._query_set = dev.create_query_set(type=wgpu.QueryType.timestamp, count=count)
+                self._buffer("timestamps", 8 * count,
+                             wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
+        enc = dev.create_command_encoder()
+        k = 0
+        for step in steps:
+            if isinstance(step, Clear):
+                buf = self._buffers[step.buffer]
+                enc.clear_buffer(buf, step.offset, step.size)
+                continue
+            pipeline = self.pipelines.get(step.name, step.defines)
+            tw = None
+            if use_ts:
+                tw = {"query_set": self._query_set, "beginning_of_pass_write_index": 2 * k,
+                      "end_of_pass_write_index": 2 * k + 1}
+            cp = enc.begin_compute_pass(timestamp_writes=tw)
+            cp.set_pipeline(pipeline)
+            for gi in range(len(step.groups)):
+                cp.set_bind_group(gi, self._bind_group(pipeline, step, gi))
+            if step.indirect is not None:
+                cp.dispatch_workgroups_indirect(self._buffers[step.indirect[0]], step.indirect[1])
+            else:
+                cp.dispatch_workgroups(*step.grid)
+            cp.end()
+            k += 1
+        if use_ts:
+            reads = reads + ["timestamps"]
+            enc.resolve_query_set(self._query_set, 0, 2 * k, self._buffers["timestamps"], 0)
+        offsets, total = [], 0
+        for name in reads:
+            offsets.append(total)
+            total += self._buffers[name].size
+        staging = self._buffer("staging", total, wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
+        for name, off in zip(reads, offsets):
+            enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
+        dev.queue.submit([enc.finish()])
+        t0 = time.perf_counter()
+        staging.map_sync(wgpu.MapMode.READ, 0, total)
+        raw = staging.read_mapped(0, total, copy=True)
+        staging.unmap()
+        wait_ms = (time.perf_counter() - t0) * 1e3
+        data = {name: bytes(raw[off:off + self._buffers[name].size]) for name, off in zip(reads, offsets)}
+        timings: dict[str, float] = {}
+        if use_ts:
+            ts = np.frombuffer(data.pop("timestamps"), np.uint64)[: 2 * k].astype(np.int64)
+            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2)):
+                timings[step.name] = timings.get(step.name, 0.0) + max(0, b - a) / 1e6
+        timings["gpu_wait+readback"] = wait_ms
+        return data, timings
+
+    # -- public ------------------------------------------------------------------------------
+    def render(self, scene: Scene, camera: Camera,
+               outputs: Iterable[str] = DEFAULT_OUTPUTS) -> Frame:
+        """Render ``scene`` through ``camera`` and read back ``outputs`` (any of
+        ``OUTPUTS``; all but ``color_linear`` by default)."""
+        t_start = time.perf_counter()
+        outputs = tuple(dict.fromkeys(outputs))
+        unknown = [o for o in outputs if o not in OUTPUTS]
+        if unknown:
+            raise ValueError(f"unknown outputs {unknown}; choose from {OUTPUTS}")
+        if not isinstance(scene, Scene) or not isinstance(camera, Camera):
+            raise TypeError("render(scene, camera) takes a wgraster.Scene and a wgraster.Camera")
+        w, h = camera.width, camera.height
+        tri_offsets = self._upload_geometry(scene)
+        nt = self._num_triangles
+        reads = list(dict.fromkeys(_OUT_BUFFERS[o][0] for o in outputs)) + ["status"]
+        while True:
+            chunks = [(s, min(self.chunk_triangles, nt - s)) for s in range(0, nt, self.chunk_triangles)]
+            self._frame_buffers(w, h)
+            self._upload_frame(scene, camera, tri_offsets, chunks)
+            steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64)
+            data, timings = self._execute(steps, reads)
+            status = np.frombuffer(data["status"], np.uint32)
+            if status[pk.STATUS_NONFINITE]:
+                raise ValueError(
+                    f"{status[pk.STATUS_NONFINITE]} triangles have NaN/inf clip-space "
+                    "coordinates (check transforms and camera)")
+            if status[pk.STATUS_FLAGS] == 0:
+                break
+            self._grow(int(status[pk.STATUS_RECORDS_MAX]), int(status[pk.STATUS_LIST_MAX]))
+        timings["total"] = (time.perf_counter() - t_start) * 1e3
+        return self._frame(camera, outputs, data, timings)
+
+    def _grow(self, records: int, entries: int) -> None:
+        """After an overflow: enlarge the record / tile-list buffers to what the frame needed,
+        or split the triangles into smaller chunks when that would pass the binding limit."""
+        self.retries += 1
+        max_records = self.max_binding // pk.RECORD_BYTES
+        max_entries = self.max_binding // 4
+        if records > max_records or entries > max_entries:
+            if self.chunk_triangles == 1:
+                raise RuntimeError("a single triangle overflows the tile lists")
+            self.chunk_triangles = max(1, self.chunk_triangles // 2)
+        self.record_capacity = min(max_records, max(self.record_capacity, int(records * 1.25) + 64))
+        self.list_capacity = min(max_entries, max(self.list_capacity, int(entries * 1.25) + 256))
+
+    def _frame(self, camera: Camera, outputs: tuple[str, ...], data: dict[str, bytes],
+               timings: dict[str, float]) -> Frame:
+        h, w = camera.height, camera.width
+        f = Frame(camera=camera, timings=timings, meta={
+            "device": self.info.name, "visibility_path": self.info.visibility_path,
+            "width": w, "height": h})
+        if "color" in outputs:
+            f.color = np.frombuffer(data["out_color"], np.uint8)[: h * w * 4].reshape(h, w, 4).copy()
+        if "color_linear" in outputs:
+            f.color_linear = np.frombuffer(data["out_linear"], np.float32)[: h * w * 4].reshape(h, w, 4).copy()
+        if "depth" in outputs:
+            f.depth = np.frombuffer(data["out_depth"], np.float32)[: h * w].reshape(h, w).copy()
+        if "normal" in outputs:
+            f.normal = np.frombuffer(data["out_normal"], np.float32)[: h * w * 3].reshape(h, w, 3).copy()
+        if "triangle_id" in outputs or "instance_id" in outputs:
+            ids = np.frombuffer(data["out_ids"], np.int32)[: h * w * 2].reshape(h, w, 2)
+            if "triangle_id" in outputs:
+                f.triangle_id = ids[..., 0].copy()
+            if "instance_id" in outputs:
+                f.instance_id = ids[..., 1].copy()
+        return f

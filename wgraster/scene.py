@@ -1,0 +1,289 @@
+"""Scene description: meshes, materials, lights and a graph of nodes with transforms."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from dataclasses import dataclass, field
+from typing import Literal, Union
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+_versions = itertools.count(1)
+
+
+def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Per-vertex normals: the average of the unit normals of the faces sharing each vertex."""
+    p = positions.astype(np.float64)
+    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    length = np.linalg.norm(fn, axis=1, keepdims=True)
+    fn = np.divide(fn, length, out=np.zeros_like(fn), where=length > 0)
+    n = np.zeros_like(p)
+    for k in range(3):
+        n += np.stack([np.bincount(faces[:, k], fn[:, j], len(p)) for j in range(3)], axis=1)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0).astype(np.float32)
+
+
+class Mesh:
+    """An indexed triangle mesh in model space. Faces wind counter-clockwise seen from the front."""
+
+    def __init__(self, positions: np.ndarray, faces: np.ndarray, normals: np.ndarray, uvs: np.ndarray | None):
+        self.positions = positions
+        self.faces = faces
+        self.normals = normals
+        self.uvs = uvs
+        self.version = next(_versions)  # identifies the uploaded copy; bump on edits
+
+    def touch(self) -> None:
+        """Mark the arrays as edited so the renderer uploads them again."""
+        self.version = next(_versions)
+
+    @classmethod
+    def from_arrays(cls, positions: ArrayLike, faces: ArrayLike, normals: ArrayLike | None = None,
+                    uvs: ArrayLike | None = None) -> Mesh:
+        """Build a mesh from (N, 3) positions, (M, 3) vertex indices, optional (N, 3) normals
+        (averaged face normals when omitted) and optional (N, 2) texture coordinates."""
+        p = np.asarray(positions, dtype=np.float64)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            bad = np.flatnonzero(~np.all(np.isfinite(p), axis=1))
+            raise ValueError(f"positions contain NaN or inf (vertices {bad[:5].tolist()}...)")
+        f = np.asarray(faces)
+        if f.ndim != 2 or f.shape[1] != 3:
+            raise ValueError(f"faces must have shape (M, 3), got {f.shape}")
+        if len(f) == 0 or len(p) == 0:
+            raise ValueError("mesh is empty: it needs at least one vertex and one face")
+        if not np.issubdtype(f.dtype, np.integer):
+            if not np.all(np.mod(f, 1) == 0):
+                raise ValueError("faces must hold integer vertex indices")
+        f = f.astype(np.int64)
+        if f.min() < 0 or f.max() >= len(p):
+            raise ValueError(f"face indices must be in [0, {len(p) - 1}], found {f.min()}..{f.max()}")
+        p32 = p.astype(np.float32)
+        if not np.all(np.isfinite(p32)):
+            raise ValueError("positions overflow float32")
+        if normals is None:
+            n = vertex_normals(p32, f)
+        else:
+            n = np.asarray(normals, dtype=np.float32)
+            if n.shape != p.shape or not np.all(np.isfinite(n)):
+                raise ValueError(f"normals must be finite with shape {p.shape}, got {n.shape}")
+        uv = None
+        if uvs is not None:
+            uv = np.asarray(uvs, dtype=np.float32)
+            if uv.shape != (len(p), 2) or not np.all(np.isfinite(uv)):
+                raise ValueError(f"uvs must be finite with shape ({len(p)}, 2)")
+        return cls(p32, f.astype(np.uint32), n, uv)
+
+    @classmethod
+    def from_trimesh(cls, mesh, smooth: bool = True) -> Mesh:
+        """Convert a ``trimesh.Trimesh`` (or a ``trimesh.Scene``, flattened). ``smooth=False``
+        ignores the file's vertex normals and averages face normals instead."""
+        import trimesh
+
+        if isinstance(mesh, trimesh.Scene):
+            geoms = [g for g in mesh.dump() if isinstance(g, trimesh.Trimesh)]
+            if not geoms:
+                raise ValueError("the trimesh scene holds no triangle meshes")
+            mesh = trimesh.util.concatenate(geoms)
+        if not isinstance(mesh, trimesh.Trimesh):
+            raise TypeError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
+        normals = None
+        if smooth and "vertex_normals" in mesh._cache.cache:
+            normals = np.asarray(mesh.vertex_normals)
+        uvs = getattr(getattr(mesh, "visual", None), "uv", None)
+        return cls.from_arrays(mesh.vertices, mesh.faces, normals, uvs)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Mesh:
+        """Load OBJ, PLY, STL, GLB, ... through trimesh."""
+        import trimesh
+
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"mesh file not found: {path}")
+        try:
+            loaded = trimesh.load(path, process=False)
+        except Exception as exc:
+            raise ValueError(f"could not read mesh {path}: {exc}") from exc
+        return cls.from_trimesh(loaded)
+
+    @property
+    def num_triangles(self) -> int:
+        return len(self.faces)
+
+
+Shading = Literal["flat", "gouraud", "phong"]
+SHADING_MODES = ("flat", "gouraud", "phong")
+
+
+@dataclass
+class Material:
+    """The notes' illumination model per surface, in linear RGB:
+    ``I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i`` with ``K_A = ka * color``,
+    ``K_D = kd * color``, ``K_S = ks * specular``, ``n = shininess``, ``I_E = emission``.
+
+    ``double_sided=False`` culls back faces; ``True`` draws and lights them from their own side.
+    """
+
+    color: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    ka: float = 0.1
+    kd: float = 0.7
+    ks: float = 0.3
+    shininess: float = 32.0
+    shading: Shading = "phong"
+    specular: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    emission: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    double_sided: bool = False
+
+    def __post_init__(self) -> None:
+        if self.shading not in SHADING_MODES:
+            raise ValueError(f"shading must be one of {SHADING_MODES}, got {self.shading!r}")
+        for name in ("color", "specular", "emission"):
+            v = np.asarray(getattr(self, name), dtype=np.float64)
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be three finite numbers")
+        for name in ("ka", "kd", "ks", "shininess"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
+                raise ValueError(f"{name} must be a finite number >= 0")
+
+
+def _unit(v: ArrayLike, what: str) -> tuple[float, float, float]:
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
+        raise ValueError(f"{what} must be a finite non-zero 3-vector")
+    return tuple(a / np.linalg.norm(a))
+
+
+@dataclass
+class AmbientLight:
+    """Constant light ``I_AL = color * intensity`` reaching every point."""
+
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+
+
+@dataclass
+class DirectionalLight:
+    """Light travelling along ``direction`` (towards the scene), as from the sun."""
+
+    direction: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+
+    def __post_init__(self) -> None:
+        self.direction = _unit(self.direction, "direction")
+
+
+@dataclass
+class PointLight:
+    """Light emitted in all directions from ``position``; ``falloff=True`` divides by d^2."""
+
+    position: tuple[float, float, float] = (0.0, 5.0, 0.0)
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    falloff: bool = True
+
+
+@dataclass
+class SpotLight:
+    """A point light restricted to a cone around ``direction``: full intensity within
+    ``inner_angle`` of the axis, none beyond ``outer_angle`` (degrees, half-angles), a smooth
+    step between, times ``cos(angle)^exponent``."""
+
+    position: tuple[float, float, float] = (0.0, 5.0, 0.0)
+    direction: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    inner_angle: float = 20.0
+    outer_angle: float = 30.0
+    exponent: float = 0.0
+    falloff: bool = True
+
+    def __post_init__(self) -> None:
+        self.direction = _unit(self.direction, "direction")
+        if not (0 <= self.inner_angle <= self.outer_angle < 90):
+            raise ValueError("need 0 <= inner_angle <= outer_angle < 90 degrees")
+
+
+Light = Union[AmbientLight, DirectionalLight, PointLight, SpotLight]
+LIGHT_TYPES = (AmbientLight, DirectionalLight, PointLight, SpotLight)
+
+
+@dataclass(eq=False)
+class Node:
+    """A scene-graph node: a local transform relative to its parent, optionally a mesh."""
+
+    mesh: Mesh | None = None
+    material: Material = field(default_factory=Material)
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
+    parent: Node | None = None
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.transform, dtype=np.float64)
+        if t.shape != (4, 4) or not np.all(np.isfinite(t)):
+            raise ValueError("a node transform must be a finite 4x4 matrix")
+        self.transform = t
+
+    def world_transform(self) -> np.ndarray:
+        """This node's transform composed with all its ancestors' (parent @ child)."""
+        m, node = self.transform, self.parent
+        while node is not None:
+            m = node.transform @ m
+            node = node.parent
+        return m
+
+
+class Scene:
+    """Nodes and lights. ``background`` is straight-alpha sRGB RGBA in [0, 1]."""
+
+    def __init__(self, background: ArrayLike = (0.0, 0.0, 0.0, 0.0)):
+        bg = np.asarray(background, dtype=np.float64).reshape(-1)
+        if bg.shape == (3,):
+            bg = np.append(bg, 1.0)
+        if bg.shape != (4,) or not np.all((bg >= 0) & (bg <= 1)):
+            raise ValueError("background must be 3 or 4 numbers in [0, 1]")
+        self.background = tuple(bg)
+        self.nodes: list[Node] = []
+        self.lights: list[Light] = []
+
+    def add(self, item: Mesh | Light | Node, material: Material | None = None,
+            transform: ArrayLike | None = None, parent: Node | None = None, name: str = ""):
+        """Add a mesh (returns its Node), a light (returns it) or an existing Node.
+
+        ``parent`` makes the new node's transform relative to that node's.
+        """
+        if isinstance(item, LIGHT_TYPES):
+            self.lights.append(item)
+            return item
+        if isinstance(item, Node):
+            node = item
+        elif isinstance(item, Mesh):
+            node = Node(item, material or Material(),
+                        np.eye(4) if transform is None else transform, parent, name)
+        else:
+            raise TypeError(f"cannot add {type(item).__name__} to a scene")
+        if node.parent is not None and node.parent not in self.nodes:
+            raise ValueError("a node's parent must be added to the scene first")
+        self.nodes.append(node)
+        return node
+
+    def group(self, transform: ArrayLike | None = None, parent: Node | None = None,
+              name: str = "") -> Node:
+        """Add an empty node that other nodes can use as their parent."""
+        return self.add(Node(None, transform=np.eye(4) if transform is None else transform,
+                             parent=parent, name=name))
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds of all meshes."""
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for node in self.nodes:
+            if node.mesh is None:
+                continue
+            m = node.world_transform()
+            p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+            lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+        return lo, hi

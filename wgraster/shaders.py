@@ -1,0 +1,90 @@
+"""WGSL sources: loading, a tiny ``#import`` / ``#ifdef`` preprocessor, and compiled pipelines.
+
+Each pass is one file in ``wgsl/``; shared structs and helpers live in ``wgsl/shared/`` and
+are pulled in with ``#import name``. ``#ifdef NAME`` / ``#ifndef NAME`` / ``#else`` /
+``#endif`` select variants from a set of defines (for example ``VIS64``).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import wgpu
+
+_HERE = Path(__file__).resolve().parent
+# A source checkout keeps the shaders beside the package; a wheel installs them inside it.
+SHADER_DIR = _HERE.parent / "wgsl" if (_HERE.parent / "wgsl").is_dir() else _HERE / "wgsl"
+
+_DIRECTIVE = re.compile(r"^\s*#(import|ifdef|ifndef|else|endif)\b\s*(\w*)\s*$")
+
+
+class ShaderError(RuntimeError):
+    """A shader file is missing or its preprocessor directives do not balance."""
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text()
+    except FileNotFoundError:
+        raise ShaderError(f"shader file not found: {path}") from None
+
+
+def preprocess(name: str, defines: frozenset[str] = frozenset(), root: Path = SHADER_DIR) -> str:
+    """Return the WGSL source of pass ``name`` with imports inlined once and variants chosen."""
+    seen: set[str] = set()
+    out: list[str] = []
+
+    def include(path: Path) -> None:
+        active: list[bool] = []  # one entry per open #if: whether its branch is kept
+        for lineno, line in enumerate(_read(path).splitlines(), 1):
+            m = _DIRECTIVE.match(line)
+            keep = all(active)
+            if m is None:
+                if keep:
+                    out.append(line)
+                continue
+            word, arg = m.groups()
+            if word == "ifdef":
+                active.append(arg in defines)
+            elif word == "ifndef":
+                active.append(arg not in defines)
+            elif word == "else":
+                if not active:
+                    raise ShaderError(f"{path}:{lineno}: #else without #ifdef")
+                active[-1] = not active[-1]
+            elif word == "endif":
+                if not active:
+                    raise ShaderError(f"{path}:{lineno}: #endif without #ifdef")
+                active.pop()
+            elif keep and arg not in seen:  # import
+                seen.add(arg)
+                include(root / "shared" / f"{arg}.wgsl")
+        if active:
+            raise ShaderError(f"{path}: unterminated #ifdef")
+
+    include(root / f"{name}.wgsl")
+    return "\n".join(out) + "\n"
+
+
+class PipelineCache:
+    """Compiled compute pipelines of one device, keyed by (pass name, defines)."""
+
+    def __init__(self, device: wgpu.GPUDevice, root: Path = SHADER_DIR):
+        self.device = device
+        self.root = root
+        self._pipelines: dict[tuple[str, frozenset[str]], wgpu.GPUComputePipeline] = {}
+        self.compiled = 0  # number of pipelines compiled so far (tests check reuse)
+
+    def get(self, name: str, defines: frozenset[str]) -> wgpu.GPUComputePipeline:
+        key = (name, defines)
+        pipeline = self._pipelines.get(key)
+        if pipeline is None:
+            code = preprocess(name, defines, self.root)
+            module = self.device.create_shader_module(label=name, code=code)
+            pipeline = self.device.create_compute_pipeline(
+                label=name, layout="auto", compute={"module": module, "entry_point": "main"}
+            )
+            self._pipelines[key] = pipeline
+            self.compiled += 1
+        return pipeline

@@ -1,0 +1,34 @@
+// bin_scatter: one thread per large-triangle record; appends the record index to the list
+// of every tile it overlaps (same test as the count in setup). Order inside a tile is
+// free: raster_tile resolves by the (depth, id) key, which does not depend on order.
+// Reads: frame, records, tile_offset, status. Writes: tile_fill, tile_list.
+#import types
+#import dispatch
+#import fixed
+#import tiles
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> records: array<RasterTri>;
+@group(0) @binding(2) var<storage, read> tile_offset: array<u32>;
+@group(0) @binding(3) var<storage, read_write> tile_fill: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> tile_list: array<u32>;
+@group(0) @binding(5) var<storage, read> status: array<u32>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
+    let r = linear_index(gid, nwg);
+    if (r >= min(status[STATUS_RECORDS], frame.record_capacity)) {
+        return;
+    }
+    let t = records[r];
+    let tb = tile_range(t.bbox);
+    for (var ty = tb.y; ty <= tb.w; ty++) {
+        for (var tx = tb.x; tx <= tb.z; tx++) {
+            if (tile_overlaps(t, tx, ty)) {
+                let tile = u32(ty) * frame.tiles.x + u32(tx);
+                let slot = atomicAdd(&tile_fill[tile], 1u);
+                tile_list[tile_offset[tile] + slot] = r;
+            }
+        }
+    }
+}

@@ -1,0 +1,44 @@
+// Fixed-point rules shared by setup and raster_tile (and mirrored by tests/reference.py):
+// vertices snapped to 1/256 pixel, pixel centres at (x + 0.5, y + 0.5), integer edge
+// functions in 64 bits, top-left fill rule.
+
+const SUBPIXEL: f32 = 256.0;
+
+// Screen position in 1/256 pixel units (y down) of an NDC point.
+fn snap(ndc: vec2f, size: vec2u) -> vec2i {
+    let sx = (ndc.x * 0.5 + 0.5) * f32(size.x);
+    let sy = (0.5 - ndc.y * 0.5) * f32(size.y);
+    return vec2i(floor(vec2f(sx, sy) * SUBPIXEL + 0.5));
+}
+
+// Edge function of a -> b at p: > 0 on the interior side of a clockwise (y-down) triangle.
+fn edge(a: vec2i, b: vec2i, p: vec2i) -> i64 {
+    return i64(b.x - a.x) * i64(p.y - a.y) - i64(b.y - a.y) * i64(p.x - a.x);
+}
+
+// 0 for a top or left edge, 1 otherwise: a pixel centre is inside when edge - bias >= 0.
+fn edge_bias(a: vec2i, b: vec2i) -> i64 {
+    let dx = b.x - a.x;
+    let dy = b.y - a.y;
+    if (dy < 0 || (dy == 0 && dx > 0)) {
+        return 0li;
+    }
+    return 1li;
+}
+
+// Centre of pixel (x, y) in 1/256 pixel units.
+fn pixel_centre(x: i32, y: i32) -> vec2i {
+    return vec2i(x * 256 + 128, y * 256 + 128);
+}
+
+// NDC depth at a pixel from its unbiased edge values e1 = edge(v2, v0), e2 = edge(v0, v1).
+// Exact for triangles of constant depth.
+fn depth_at(e1: i64, e2: i64, z: vec4f) -> f32 {
+    let d = z.x + (f32(e1) * (z.y - z.x) + f32(e2) * (z.z - z.x)) * z.w;
+    return max(d, 0.0);
+}
+
+// Inverted depth bits for the visibility key: larger = nearer. 0 is reserved for background.
+fn depth_key(z: f32) -> u32 {
+    return ~select(bitcast<u32>(z), 0u, z <= 0.0);
+}

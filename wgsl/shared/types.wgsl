@@ -1,0 +1,99 @@
+// Structs shared by every pass. Host-side packing lives in wgraster/packing.py and must
+// match these layouts byte for byte.
+
+// Per-frame constants (one uniform buffer).
+struct Frame {
+    view_proj: mat4x4f,     // world -> clip (WebGPU clip space, z in [0, 1])
+    view: mat4x4f,          // world -> camera (camera looks down -z)
+    eye: vec4f,             // xyz: camera position; w: 1 perspective, 0 orthographic
+    forward: vec4f,         // xyz: camera viewing direction (unit)
+    ambient: vec4f,         // rgb: summed ambient light I_AL (linear)
+    guard: vec4f,           // xy: guard band half-extent in NDC units
+    size: vec2u,            // image width, height in pixels
+    tiles: vec2u,           // tile grid width, height
+    num_lights: u32,
+    small_dim: i32,         // triangles whose pixel bbox is at most this wide and tall
+                            // are rasterized one per thread in setup
+    record_capacity: u32,   // capacity of the large-triangle record buffer
+    list_capacity: u32,     // capacity of the tile list buffer
+    background: u32,        // packed sRGB rgba8 of the background
+    num_tiles: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Per-chunk constants: setup runs over triangles [start, start + count).
+struct Chunk {
+    start: u32,
+    count: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// One scene node that draws a mesh.
+struct Instance {
+    model: mat4x4f,
+    normal_matrix: mat4x4f, // inverse-transpose of the model matrix (upper 3x3 used)
+    material: u32,
+    tri_offset: u32,        // first global triangle index of this instance
+    node: u32,              // index of the node in Scene.nodes (the instance_id output)
+    _pad: u32,
+}
+
+const SHADING_FLAT: u32 = 0u;
+const SHADING_GOURAUD: u32 = 1u;
+const SHADING_PHONG: u32 = 2u;
+
+struct Material {
+    color: vec4f,           // linear base colour (K_D = kd * color, K_A = ka * color)
+    specular: vec4f,        // linear specular colour (K_S = ks * specular)
+    emission: vec4f,        // linear emitted intensity I_E
+    ka: f32,
+    kd: f32,
+    ks: f32,
+    shininess: f32,
+    shading: u32,
+    cull_back: u32,         // 1: back faces are culled in setup
+    double_sided: u32,      // 1: back faces are lit with the flipped normal
+    _pad: u32,
+}
+
+const LIGHT_DIRECTIONAL: u32 = 0u;
+const LIGHT_POINT: u32 = 1u;
+const LIGHT_SPOT: u32 = 2u;
+
+struct Light {
+    color: vec4f,           // rgb: colour * intensity (linear)
+    position: vec4f,        // point / spot
+    direction: vec4f,       // unit direction the light travels (directional / spot)
+    params: vec4f,          // x: cos(inner cone), y: cos(outer cone), z: spot exponent,
+                            // w: 1 for 1/d^2 falloff
+    kind: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// A snapped triangle that is too large for the one-thread path; raster_tile reads it.
+struct RasterTri {
+    v0: vec2i,              // vertices in 1/256 pixel units, y down, wound so area > 0
+    v1: vec2i,
+    v2: vec2i,
+    id: u32,                // global triangle index
+    _pad: u32,
+    z: vec4f,               // xyz: NDC depth at v0, v1, v2; w: 1 / area
+    bbox: vec4i,            // inclusive pixel bbox: xmin, ymin, xmax, ymax
+}
+
+// status[] words written by setup / bin_scan and read back by the host.
+const STATUS_FLAGS: u32 = 0u;        // bit 0: records overflowed, bit 1: tile lists overflowed
+const STATUS_RECORDS: u32 = 1u;      // records allocated in this chunk (reset per chunk)
+const STATUS_RECORDS_MAX: u32 = 2u;  // most records any chunk needed
+const STATUS_LIST_MAX: u32 = 3u;     // most tile-list entries any chunk needed
+const STATUS_TILES: u32 = 4u;        // non-empty tiles in this chunk (raster_tile workgroups)
+const STATUS_NONFINITE: u32 = 5u;    // triangles skipped for NaN / inf clip coordinates
+const STATUS_WORDS: u32 = 8u;
+const FAIL_RECORDS: u32 = 1u;
+const FAIL_LIST: u32 = 2u;
+
+const TILE: u32 = 16u;               // tile edge in pixels (raster_tile workgroup is TILE x TILE)

@@ -1,0 +1,29 @@
+// transform: model -> world -> clip for every vertex of the scene.
+// Reads: positions, normals (model space), vert_instance, instances, frame.
+// Writes: world_pos (xyz, 1), world_normal (unit xyz, 0), clip (WebGPU clip space).
+#import types
+#import dispatch
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> positions: array<vec4f>;
+@group(0) @binding(2) var<storage, read> normals: array<vec4f>;
+@group(0) @binding(3) var<storage, read> vert_instance: array<u32>;
+@group(0) @binding(4) var<storage, read> instances: array<Instance>;
+@group(0) @binding(5) var<storage, read_write> world_pos: array<vec4f>;
+@group(0) @binding(6) var<storage, read_write> world_normal: array<vec4f>;
+@group(0) @binding(7) var<storage, read_write> clip: array<vec4f>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
+    let v = linear_index(gid, nwg);
+    if (v >= arrayLength(&vert_instance)) {
+        return;
+    }
+    let inst = instances[vert_instance[v]];
+    let w = inst.model * vec4f(positions[v].xyz, 1.0);
+    let n = (inst.normal_matrix * vec4f(normals[v].xyz, 0.0)).xyz;
+    let len = length(n);
+    world_pos[v] = vec4f(w.xyz, 1.0);
+    world_normal[v] = vec4f(select(vec3f(0.0), n / len, len > 0.0), 0.0);
+    clip[v] = frame.view_proj * vec4f(w.xyz, 1.0);
+}
