@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import ndc_camera, save_diff, soup_scene
+from reference import rasterize
 
 import wgraster as wr
-from reference import rasterize
 
 W, H = 256, 192
 

@@ -4,8 +4,7 @@ from .camera import Camera
 from .device import DeviceInfo, NoAdapterError
 from .frame import CONVENTIONS, Frame
 from .renderer import OUTPUTS, Renderer
-from .scene import (AmbientLight, DirectionalLight, Material, Mesh, Node, PointLight, Scene,
-                    SpotLight)
+from .scene import AmbientLight, DirectionalLight, Material, Mesh, Node, PointLight, Scene, SpotLight
 from .transforms import rotate, rotate_x, rotate_y, rotate_z, scale, translate
 
 __all__ = [

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
-from .scene import (SHADING_MODES, AmbientLight, DirectionalLight, Light, Material, PointLight,
-                    SpotLight)
+from .scene import SHADING_MODES, AmbientLight, DirectionalLight, Light, Material, PointLight, SpotLight
 
 FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
 CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
@@ -74,8 +73,11 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
     w = np.zeros((max(len(models), 1), INSTANCE_WORDS), dtype=np.uint32)
     f = w.view(np.float32)
     for i, m in enumerate(models):
-        f[i, 0:16] = mat_cols(m)
-        f[i, 16:32] = mat_cols(np.linalg.inv(m).T)
+        with np.errstate(over="ignore"):
+            f[i, 0:16] = mat_cols(m)
+            f[i, 16:32] = mat_cols(np.linalg.inv(m).T)
+        if not np.all(np.isfinite(f[i, :32])):
+            raise ValueError(f"node transform {i} overflows float32 (NaN/inf after conversion)")
         w[i, 32:35] = material_index[i], tri_offsets[i], node_index[i]
     return w.ravel()
 

@@ -231,7 +231,7 @@ class Renderer:
             offsets.append(total)
             total += self._buffers[name].size
         staging = self._buffer("staging", total, wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
-        for name, off in zip(reads, offsets):
+        for name, off in zip(reads, offsets, strict=False):
             enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
         dev.queue.submit([enc.finish()])
         t0 = time.perf_counter()
@@ -239,11 +239,11 @@ class Renderer:
         raw = staging.read_mapped(0, total, copy=True)
         staging.unmap()
         wait_ms = (time.perf_counter() - t0) * 1e3
-        data = {name: bytes(raw[off:off + self._buffers[name].size]) for name, off in zip(reads, offsets)}
+        data = {name: bytes(raw[off:off + self._buffers[name].size]) for name, off in zip(reads, offsets, strict=False)}
         timings: dict[str, float] = {}
         if use_ts:
             ts = np.frombuffer(data.pop("timestamps"), np.uint64)[: 2 * k].astype(np.int64)
-            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2)):
+            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2), strict=False):
                 timings[step.name] = timings.get(step.name, 0.0) + max(0, b - a) / 1e6
         timings["gpu_wait+readback"] = wait_ms
         return data, timings

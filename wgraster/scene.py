@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import os
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -208,7 +208,7 @@ class SpotLight:
             raise ValueError("need 0 <= inner_angle <= outer_angle < 90 degrees")
 
 
-Light = Union[AmbientLight, DirectionalLight, PointLight, SpotLight]
+Light = AmbientLight | DirectionalLight | PointLight | SpotLight
 LIGHT_TYPES = (AmbientLight, DirectionalLight, PointLight, SpotLight)
 
 

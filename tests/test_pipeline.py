@@ -1,0 +1,248 @@
+"""Pipeline-level guarantees: the adapter is real, near-plane clipping is watertight, both
+visibility paths agree byte for byte, renders are deterministic, nothing is dropped when
+buffers fill, and resources are reused between frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import ndc_camera, soup_scene
+from reference import rasterize
+
+import wgraster as wr
+
+
+def test_a_real_vulkan_adapter_is_used(renderer):
+    """Fails loudly (instead of skipping) when the Vulkan driver is missing."""
+    assert renderer.info.backend == "Vulkan"
+    assert renderer.info.name  # e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)' on CI
+
+
+def grid_mesh(n: int, size: float, y: float) -> wr.Mesh:
+    u = np.linspace(-size, size, n + 1)
+    gx, gz = np.meshgrid(u, u)
+    pos = np.stack([gx.ravel(), np.full(gx.size, y), gz.ravel()], 1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]
+    faces = np.concatenate([np.stack([a, d, c], -1).reshape(-1, 3), np.stack([a, c, b], -1).reshape(-1, 3)])
+    return wr.Mesh.from_arrays(pos, faces)
+
+
+def test_near_plane_clipping_is_watertight(renderer):
+    """A floor that runs from behind the camera to far ahead: the near plane cuts through
+    many triangles. The covered region must have no holes between the near-plane line and
+    the horizon, the two interleaved halves of the mesh must never overlap, and coverage must
+    agree with the reference except along the near-plane cut (float64 clip there)."""
+    mesh = grid_mesh(40, 20.0, -0.25)
+    cam = wr.Camera.look_at(eye=(0, 0, 0), target=(0, 0, -1), fov_y=60, width=192, height=144,
+                            near=0.5, far=40)
+    scene = wr.Scene()
+    scene.add(mesh, material=wr.Material(double_sided=True))
+    full = renderer.render(scene, cam, outputs=("triangle_id", "depth"))
+    hit = full.triangle_id >= 0
+    # near-plane cut at z = -0.5: y_ndc = f * y / 0.5; horizon at the image centre row
+    f = 1 / np.tan(np.radians(30))
+    cut_row = (1 - f * -0.25 / 0.5) / 2 * 144
+    horizon_row = 72
+    rows = np.arange(144) + 0.5
+    band = (rows > horizon_row + 3) & (rows < cut_row - 1.5)
+    assert band.sum() > 20
+    assert hit[band].all(), "holes in the clipped floor"
+    assert not hit[rows > cut_row + 1.5].any(), "geometry in front of the near plane drawn"
+    assert np.nanmin(full.depth[hit]) >= 0.5 - 1e-4
+    masks = []
+    for part in (0, 1):
+        s = wr.Scene()
+        faces = mesh.faces[part::2]
+        s.add(wr.Mesh.from_arrays(mesh.positions, faces), material=wr.Material(double_sided=True))
+        masks.append(renderer.render(s, cam, outputs=("triangle_id",)).triangle_id >= 0)
+    assert not np.any(masks[0] & masks[1]), "a pixel covered twice across a clipped edge"
+    assert np.array_equal(masks[0] | masks[1], hit)
+    p = np.c_[mesh.positions, np.ones(len(mesh.positions))] @ (cam.projection_matrix @ cam.view_matrix).T
+    ref = rasterize(p[mesh.faces.astype(np.int64)].astype(np.float32), 192, 144)
+    differ = (ref.ids >= 0) != hit
+    assert differ.sum() <= 2 * 192, f"{differ.sum()} pixels disagree with the reference"
+
+
+def test_triangles_beyond_the_guard_band(renderer):
+    """Vertices thousands of screens away are clipped to the guard band, not overflowed."""
+    tri = np.array([[[-3000.0, -3000.0, 0.5], [3000.0, -3000.0, 0.5], [0.0, 3000.0, 0.5]]])
+    frame = renderer.render(soup_scene(tri), ndc_camera(64, 64), outputs=("triangle_id",))
+    assert (frame.triangle_id == 0).all()
+
+
+def demo_like_scene() -> tuple[wr.Scene, wr.Camera]:
+    scene = wr.Scene(background=(0.1, 0.1, 0.12, 1.0))
+    sphere = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3))
+    for i, shading in enumerate(("flat", "gouraud", "phong")):
+        scene.add(sphere, material=wr.Material(color=(0.8, 0.3, 0.2), shading=shading),
+                  transform=wr.translate(2.2 * (i - 1), 0, 0))
+    scene.add(grid_mesh(8, 5, -1.0), material=wr.Material(color=(0.6, 0.6, 0.6), ks=0.0))
+    scene.add(wr.DirectionalLight(direction=(-1, -2, -1)))
+    scene.add(wr.PointLight(position=(0, 3, 2), intensity=6))
+    scene.add(wr.SpotLight(position=(2, 4, 0), direction=(0, -1, 0), intensity=10))
+    scene.add(wr.AmbientLight(intensity=0.3))
+    cam = wr.Camera.look_at(eye=(0, 2, 7), target=(0, 0, 0), width=160, height=120)
+    return scene, cam
+
+
+ALL = wr.OUTPUTS
+
+
+def test_both_visibility_paths_are_byte_identical(renderer, renderer32):
+    assert renderer32.info.vis64 is False
+    scene, cam = demo_like_scene()
+    a = renderer.render(scene, cam, outputs=ALL)
+    b = renderer32.render(scene, cam, outputs=ALL)
+    for name in ALL:
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    rng = np.random.default_rng(0)
+    tris = rng.uniform(-1.2, 1.2, size=(3000, 3, 3))
+    tris[..., 2] = np.round(rng.uniform(0.1, 0.9, size=(3000, 1)) * 8) / 8  # many exact ties
+    a = renderer.render(soup_scene(tris), ndc_camera(128, 128), outputs=("triangle_id",))
+    b = renderer32.render(soup_scene(tris), ndc_camera(128, 128), outputs=("triangle_id",))
+    assert np.array_equal(a.triangle_id, b.triangle_id)
+
+
+def test_two_renders_are_byte_identical(renderer):
+    scene, cam = demo_like_scene()
+    a = renderer.render(scene, cam, outputs=ALL)
+    b = renderer.render(scene, cam, outputs=ALL)
+    for name in ALL:
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+
+
+def test_second_render_compiles_and_uploads_nothing(renderer):
+    scene, cam = demo_like_scene()
+    renderer.render(scene, cam)
+    compiled, uploads = renderer.pipelines.compiled, renderer.uploads
+    scene.nodes[0].transform = wr.translate(-2, 0.5, 0)   # a moved node is not a new mesh
+    renderer.render(scene, cam)
+    assert renderer.pipelines.compiled == compiled
+    assert renderer.uploads == uploads
+
+
+def test_scene_graph_composes_parent_transforms(renderer):
+    scene = wr.Scene()
+    commode = scene.group(transform=wr.translate(1, 0, 0) @ wr.rotate_y(90))
+    vase = scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()), transform=wr.translate(0, 0, 1),
+                     parent=commode)
+    np.testing.assert_allclose(vase.world_transform()[:3, 3], (2, 0, 0), atol=1e-12)
+    cam = wr.Camera.orthographic_look_at(eye=(0, 5, 0), target=(0, 0, 0), up=(0, 0, -1),
+                                         height_extent=6, width=60, height=60)
+    f = renderer.render(scene, cam, outputs=("instance_id",))
+    ys, xs = np.nonzero(f.instance_id == 1)
+    # box of size 1 centred at world x = 2 -> columns (2 +- 0.5 + 3) * 10
+    assert xs.min() == 45 and xs.max() == 54 and ys.min() == 25 and ys.max() == 34
+
+
+def test_nothing_is_dropped_when_bins_overflow():
+    """Tens of thousands of tile-route triangles piled on one corner overflow the initial
+    record and tile-list capacities: the renderer must grow and re-run, not drop."""
+    rng = np.random.default_rng(2)
+    n = 30000
+    base = rng.uniform(0, 8, size=(n, 1, 2))
+    s = base + np.array([[0, 0], [20, 1], [3, 22]]) + rng.uniform(0, 1, size=(n, 3, 2))
+    x, y = 2 * s[..., 0] / 96 - 1, 1 - 2 * s[..., 1] / 96
+    z = np.repeat(rng.permutation(n)[:, None] / (n + 1) * 0.9 + 0.05, 3, axis=1)
+    tris = np.stack([x, y, z], -1)
+    with wr.Renderer() as r:
+        frame = r.render(soup_scene(tris), ndc_camera(96, 96), outputs=("triangle_id",))
+        assert r.retries >= 1
+    ref = rasterize(np.concatenate([tris, np.ones((n, 3, 1))], -1).astype(np.float32), 96, 96)
+    assert np.array_equal(frame.triangle_id, ref.ids)
+
+
+def test_a_million_tiny_triangles_in_one_corner(renderer):
+    rng = np.random.default_rng(4)
+    n = 1_000_000
+    base = rng.uniform(0, 24, size=(n, 1, 2))
+    s = np.round((base + rng.uniform(0, 1.2, size=(n, 3, 2))) * 1024) / 1024
+    x, y = 2 * s[..., 0] / 128 - 1, 1 - 2 * s[..., 1] / 128
+    z = np.repeat((rng.permutation(n)[:, None] + 1) / (n + 2), 3, axis=1)
+    tris = np.stack([x, y, z], -1)
+    frame = renderer.render(soup_scene(tris), ndc_camera(128, 128), outputs=("triangle_id",))
+    ref = rasterize(np.concatenate([tris, np.ones((n, 3, 1))], -1).astype(np.float32), 128, 128)
+    assert np.array_equal(frame.triangle_id, ref.ids)
+
+
+def test_chunked_setup_matches_single_chunk(renderer):
+    """Splitting the triangles into several setup chunks changes nothing."""
+    rng = np.random.default_rng(9)
+    tris = rng.uniform(-1.1, 1.1, size=(5000, 3, 3))
+    tris[..., 2] = np.repeat(rng.permutation(5000)[:, None] / 5001 * 0.9 + 0.05, 3, axis=1)
+    scene, cam = soup_scene(tris), ndc_camera(128, 96)
+    want = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    with wr.Renderer(chunk_triangles=777) as r:
+        got = r.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    assert np.array_equal(got, want)
+
+
+def test_depth_of_a_plane_is_analytic(renderer):
+    """A plane facing the camera at distance 3 reads back depth 3 everywhere it covers;
+    a nearer quad in front wins."""
+    scene = wr.Scene()
+    quad = wr.Mesh.from_arrays([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]])
+    scene.add(quad, transform=wr.translate(0, 0, -3) @ wr.scale(10))
+    scene.add(quad, transform=wr.translate(0.5, 0, -2) @ wr.scale(0.3))
+    cam = wr.Camera.look_at(eye=(0, 0, 0), target=(0, 0, -1), fov_y=60, width=128, height=96)
+    f = renderer.render(scene, cam, outputs=("depth", "instance_id"))
+    far = f.instance_id == 0
+    near = f.instance_id == 1
+    assert far.mean() > 0.8 and near.sum() > 50
+    np.testing.assert_allclose(f.depth[far], 3.0, rtol=2e-6)
+    np.testing.assert_allclose(f.depth[near], 2.0, rtol=2e-6)
+    # the near quad's pixels are where projection puts it
+    xs = np.nonzero(near.any(0))[0]
+    fx = 48 / np.tan(np.radians(30))
+    assert abs(xs.min() - (64 + fx * 0.2 / 2)) <= 1 and abs(xs.max() + 1 - (64 + fx * 0.8 / 2)) <= 1
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf"])
+def test_non_finite_vertices_are_rejected(bad):
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, float(bad), 0]])
+    with pytest.raises(ValueError, match="NaN or inf"):
+        wr.Mesh.from_arrays(p, [[0, 1, 2]])
+
+
+def test_bad_indices_and_empty_meshes_are_rejected():
+    with pytest.raises(ValueError, match="face indices"):
+        wr.Mesh.from_arrays(np.zeros((3, 3)), [[0, 1, 3]])
+    with pytest.raises(ValueError, match="face indices"):
+        wr.Mesh.from_arrays(np.zeros((3, 3)), [[0, -1, 2]])
+    with pytest.raises(ValueError, match="empty"):
+        wr.Mesh.from_arrays(np.zeros((0, 3)), np.zeros((0, 3), int))
+    with pytest.raises(ValueError, match="shape"):
+        wr.Mesh.from_arrays(np.zeros((3, 2)), [[0, 1, 2]])
+
+
+@pytest.mark.parametrize("size", [(0, 10), (10, -1), (100000, 10), (12.5, 10)])
+def test_bad_image_sizes_are_rejected(size):
+    with pytest.raises(ValueError, match="image size"):
+        wr.Camera.look_at(eye=(0, 0, 3), width=size[0], height=size[1])
+
+
+def test_missing_file_is_a_clear_error():
+    with pytest.raises(FileNotFoundError, match="mesh file not found"):
+        wr.Mesh.load("/nonexistent/bunny.obj")
+
+
+def test_transform_overflow_is_reported_not_drawn(renderer):
+    cam = wr.Camera.look_at(eye=(0, 0, 3), width=32, height=32)
+    tri = wr.Mesh.from_arrays([[0, 0, 0], [1e10, 0, 0], [0, 1e10, 0]], [[0, 1, 2]])
+    scene = wr.Scene()
+    scene.add(tri, transform=wr.scale(1e38) @ wr.translate(1e10, 0, 0))
+    with pytest.raises(ValueError, match="NaN/inf"):   # caught on the host
+        renderer.render(scene, cam)
+    scene = wr.Scene()
+    scene.add(tri, transform=wr.scale(1e30))   # finite matrices, inf in the transform pass
+    with pytest.raises(ValueError, match="NaN/inf"):
+        renderer.render(scene, cam)
+
+
+def test_empty_scene_renders_background(renderer):
+    scene = wr.Scene(background=(1.0, 0.5, 0.0, 1.0))
+    f = renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=8))
+    assert (f.color == (255, 128, 0, 255)).all()
+    assert np.isinf(f.depth).all() and (f.triangle_id == -1).all() and (f.normal == 0).all()
