@@ -62,12 +62,7 @@ def sphere_hit(cam: wr.Camera, centre, radius: float, dx: float = 0.0, dy: float
 def sphere_interior(cam: wr.Camera, centre, radius: float, band_px: float = 1.5):
     """Pixels whose analytic hit/miss is the same at the pixel centre and at every offset of
     +-band_px in x and y: everything except a band about band_px wide around the silhouette."""
-    ref = sphere_hit(cam, centre, radius)[0]
-    same = np.ones_like(ref)
-    for dx in (-band_px, 0.0, band_px):
-        for dy in (-band_px, 0.0, band_px):
-            same &= sphere_hit(cam, centre, radius, dx, dy)[0] == ref
-    return same
+    return stable(cam, [(centre, radius)], band_px)
 
 
 def view_dirs(cam: wr.Camera, p: np.ndarray) -> np.ndarray:
@@ -151,3 +146,32 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
 
     ico = trimesh.creation.icosphere(subdivisions=subdivisions)
     return unit(np.asarray(ico.vertices)), np.asarray(ico.faces)
+
+
+def chord_gap(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Largest radial distance between a unit sphere and the faces of a mesh inscribed in it
+    (1 - distance of each face's plane from the centre)."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    fn = unit(np.cross(b - a, c - a))
+    return float(np.max(1.0 - np.abs(np.sum(fn * a, axis=-1))))
+
+
+def labels(cam: wr.Camera, spheres, dx: float = 0.0, dy: float = 0.0):
+    """Index of the nearest of ``spheres`` [(centre, radius), ...] per pixel (-1: none), and
+    its ray parameter (inf: none)."""
+    o, d = pixel_rays(cam, dx, dy)
+    ts = np.stack([ray_sphere(o, d, c, r) for c, r in spheres])
+    ts = np.where(np.isnan(ts), np.inf, ts)
+    lab = np.where(np.isfinite(ts.min(0)), np.argmin(ts, axis=0), -1)
+    return lab, ts.min(0)
+
+
+def stable(cam: wr.Camera, spheres, band_px: float = 1.5) -> np.ndarray:
+    """Pixels whose label (which sphere, or none) is the same at the centre and at offsets of
+    +-band_px in x and y: excludes a band around every silhouette and occlusion edge."""
+    ref = labels(cam, spheres)[0]
+    same = np.ones(ref.shape, bool)
+    for dx in (-band_px, 0.0, band_px):
+        for dy in (-band_px, 0.0, band_px):
+            same &= labels(cam, spheres, dx, dy)[0] == ref
+    return same

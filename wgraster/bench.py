@@ -38,6 +38,9 @@ QUICK_SCENES = ["ico2", "ico4", "overdraw"]
 SWEEP_SUBDIVISIONS = (2, 4, 5, 6, 7, 8)
 SWEEP_SIZES: list[Size] = [(256, 256), (512, 512), (1024, 1024), (1920, 1080)]
 FOV_Y = 45.0
+LEGEND = ("ratio = wgraster / render pipeline; Mtri/s and Mpix/s are wgraster's; mask diff = pixels "
+          "covered by exactly one renderer; colour diff = mean |RGB difference| (0..255) where both "
+          "cover.")
 _MAP_READ = wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST
 
 # -- scenes ------------------------------------------------------------------------------------
@@ -76,8 +79,9 @@ def sphere_grid_scene(n: int = 8, subdivisions: int = 4) -> Scene:
 
 
 def overdraw_scene(count: int = 2000, seed: int = 5) -> Scene:
-    """``count`` large double-sided triangles (circumradius 0.45) facing the camera at random
-    depths over a 2 x 2 square: about 50 layers deep at the centre, ~30 on average."""
+    """``count`` large double-sided triangles (circumradius 0.45, slightly tilted) facing the
+    camera at random depths over a 2 x 2 square: about 60 layers deep on average over the
+    pixels they cover (intersecting, so no drawing order is right)."""
     rng = np.random.default_rng(seed)
     centre = np.column_stack([rng.uniform(-1, 1, (count, 2)), rng.uniform(-0.5, 0.5, count)])
     angle = rng.uniform(0, 2 * np.pi, (count, 1)) + np.array([0.0, 2 / 3, 4 / 3]) * np.pi
@@ -343,6 +347,7 @@ class Row:
     wg_ms: float
     rp_ms: float
     passes: dict[str, float]        # median ms per entry of Frame.timings
+    coverage: float                 # fraction of pixels wgraster hit
     mask_diff: float                # fraction of pixels hit by exactly one renderer
     color_diff: float               # mean |RGB difference| (0..255) where both hit
     gpu_bytes: int                  # Renderer.gpu_bytes after the frames
@@ -374,10 +379,10 @@ def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, sce
     hit_rp = ndc_depth < 1.0
     both = hit_wg & hit_rp
     diff = np.abs(frame.color[..., :3].astype(np.int16) - color[..., :3].astype(np.int16))
-    passes = {k: statistics.median(float(t.get(k, 0.0)) for t in timings)
-              for k in dict.fromkeys(k for t in timings for k in t)}
+    names = dict.fromkeys(name for t in timings for name in t)
+    passes = {k: statistics.median(float(t.get(k, 0.0)) for t in timings) for k in names}
     return Row(name, size, num_triangles(scene), statistics.median(wg_times),
-               statistics.median(rp_times), passes, float(np.mean(hit_wg != hit_rp)),
+               statistics.median(rp_times), passes, float(hit_wg.mean()), float(np.mean(hit_wg != hit_rp)),
                float(diff[both].mean()) if both.any() else 0.0, renderer.gpu_bytes, rss)
 
 
@@ -416,10 +421,11 @@ def results_table(rows: list[Row]) -> str:
     """The main table: frame times, ratio, throughput and agreement."""
     return markdown_table(
         ["scene", "size", "triangles", "wgraster ms", "render-pipeline ms", "ratio", "Mtri/s",
-         "Mpix/s", "mask diff %", "colour diff"],
+         "Mpix/s", "coverage %", "mask diff %", "colour diff"],
         [[r.scene, _size(r.size), f"{r.triangles:,}", f"{r.wg_ms:.1f}", f"{r.rp_ms:.1f}",
           f"{r.ratio:.2f}", f"{r.triangles / r.wg_ms / 1e3:.2f}",
-          f"{r.size[0] * r.size[1] / r.wg_ms / 1e3:.1f}", f"{100 * r.mask_diff:.3f}",
+          f"{r.size[0] * r.size[1] / r.wg_ms / 1e3:.1f}", f"{100 * r.coverage:.1f}",
+          f"{100 * r.mask_diff:.3f}",
           f"{r.color_diff:.2f}"] for r in rows])
 
 
@@ -522,7 +528,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"CI smoke: scenes {' '.join(QUICK_SCENES)} at 256x256, 2 frames, 1 warm-up")
     p.add_argument("--no-table", action="store_true", help="skip the main scene table")
     p.add_argument("--sweep", action="store_true",
-                   help="sweep icosphere subdivisions and resolutions (PNG plot with matplotlib)")
+                   help="sweep icosphere subdivisions (2..8; 2..5 with --quick) and resolutions "
+                   "(--sizes, else 256x256 to 1920x1080); PNG plot if matplotlib is installed")
     p.add_argument("--plot", default="bench_sweep.png", help="where --sweep writes its plot")
     p.add_argument("--cold-start", action="store_true",
                    help="time `python -m wgraster render` from process start to image written")
@@ -549,16 +556,19 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_table:
         rows = run_rows(renderer, {n: SCENES[n] for n in names}, sizes, frames, warmup)
         print(results_table(rows))
+        print(f"\n{LEGEND}")
         print("\nPer-pass medians from Frame.timings (ms; GPU timestamps where available):\n")
         print(passes_table(rows))
         if args.memory:
             print("\nMemory (RSS includes the render-pipeline baseline's resources):\n")
             print(memory_table(rows))
     if args.sweep:
-        sweep = {f"ico{s}": (lambda s=s: icosphere_scene(s)) for s in SWEEP_SUBDIVISIONS}
-        rows = run_rows(renderer, sweep, SWEEP_SIZES, frames, warmup)
+        subdivisions = SWEEP_SUBDIVISIONS[:3] if args.quick else SWEEP_SUBDIVISIONS
+        sweep = {f"ico{s}": (lambda s=s: icosphere_scene(s)) for s in subdivisions}
+        rows = run_rows(renderer, sweep, args.sizes or SWEEP_SIZES, frames, warmup)
         print("\nSweep over icosphere subdivisions and resolutions:\n")
         print(results_table(rows))
+        print(f"\n{LEGEND}")
         if plot_sweep(rows, args.plot):
             print(f"\nplot written to {args.plot}")
         else:

@@ -1,0 +1,82 @@
+"""The command line: demo render, mesh files in every supported format, info, clear errors."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+import trimesh
+
+from wgraster.cli import main
+
+
+def test_demo_renders_without_arguments(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", "--size", "200x120"]) == 0
+    img = iio.imread(tmp_path / "wgraster.png")
+    assert img.shape == (120, 200, 4)
+    # three spheres and a floor: many distinct colours, fully opaque background
+    assert len(np.unique(img.reshape(-1, 4), axis=0)) > 500
+    assert (img[..., 3] == 255).all()
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply", "stl", "glb"])
+def test_mesh_formats(tmp_path, ext):
+    path = tmp_path / f"box.{ext}"
+    trimesh.creation.box(extents=(1, 2, 3)).export(path)
+    out = tmp_path / "box.png"
+    assert main(["render", str(path), "-o", str(out), "--size", "96x64", "--shading", "flat",
+                 "--outputs", "color,depth,normal,ids"]) == 0
+    img = iio.imread(out)
+    assert img.shape == (64, 96, 4) and (img[..., 3] == 255).sum() > 500
+    folder = tmp_path / "box_outputs"
+    depth = np.load(folder / "depth.npy")
+    ids = np.load(folder / "triangle_id.npy")
+    assert np.array_equal(np.isfinite(depth), ids >= 0) and ids.max() < 12
+    cam = json.loads((folder / "camera.json").read_text())
+    assert cam["width"] == 96 and len(cam["K"]) == 3
+    assert "conventions" in json.loads((folder / "meta.json").read_text())
+
+
+def test_lights_and_camera_flags(tmp_path):
+    out = tmp_path / "x.png"
+    assert main(["render", "-o", str(out), "--size", "64x48", "--eye", "0,5,5", "--target", "0,0,0",
+                 "--light", "dir:0,-1,0:0.5", "--light", "point:0,3,0:20", "--light", "ambient:0.1",
+                 "--light", "spot:0,4,0:0,-1,0", "--shading", "gouraud", "--profile"]) == 0
+    assert out.exists()
+
+
+def test_info(capsys):
+    assert main(["info"]) == 0
+    text = capsys.readouterr().out
+    assert "visibility path" in text and "Vulkan" in text
+
+
+def test_missing_file_message(tmp_path, capsys):
+    assert main(["render", str(tmp_path / "nope.obj"), "-o", str(tmp_path / "o.png")]) == 2
+    assert "mesh file not found" in capsys.readouterr().err
+
+
+def test_unreadable_file_message(tmp_path, capsys):
+    bad = tmp_path / "bad.ply"
+    bad.write_text("this is not a mesh")
+    assert main(["render", str(bad), "-o", str(tmp_path / "o.png")]) == 2
+    assert "error" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--size", "0x10"], "image size"),
+    (["--size", "big"], "size must look like"),
+    (["--light", "laser:1"], "bad light"),
+    (["--outputs", "color,albedo"], "unknown output"),
+])
+def test_bad_arguments(tmp_path, capsys, args, message):
+    code = None
+    try:
+        code = main(["render", "-o", str(tmp_path / "o.png"), *args])
+    except SystemExit as exc:  # argparse errors exit 2
+        code = exc.code
+    assert code == 2
+    assert message in capsys.readouterr().err

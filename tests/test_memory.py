@@ -1,0 +1,40 @@
+"""Many renders of one scene in one process must not leak GPU buffers or host memory."""
+
+from __future__ import annotations
+
+import pytest
+import trimesh
+
+import wgraster as wg
+from wgraster.bench import rss_bytes
+
+FRAMES = 500
+RSS_MARGIN = 40 * 2**20  # bytes of RSS growth tolerated after the warm-up frames
+WARMUP = 10              # frames before the RSS reference (allocator and driver caches settle)
+
+
+def test_repeated_renders_do_not_grow_memory() -> None:
+    try:
+        renderer = wg.Renderer()
+    except wg.NoAdapterError as exc:
+        pytest.skip(str(exc))
+    if rss_bytes() is None:
+        pytest.skip("no /proc/self/status on this platform")
+    scene = wg.Scene()
+    scene.add(wg.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3)))
+    scene.add(wg.DirectionalLight(direction=(-0.4, -0.7, -0.6)))
+    scene.add(wg.AmbientLight(intensity=0.25))
+    camera = wg.Camera.look_at((0, 0, 3), width=128, height=128)
+    with renderer:
+        frame = renderer.render(scene, camera, outputs=("color", "depth"))
+        assert frame.color is not None and (frame.color[..., 3] > 0).any()
+        gpu_bytes = renderer.gpu_bytes
+        rss_ref = 0
+        for i in range(1, FRAMES):
+            renderer.render(scene, camera, outputs=("color", "depth"))
+            assert renderer.gpu_bytes == gpu_bytes, f"GPU buffers changed at frame {i}"
+            if i == WARMUP:
+                rss_ref = rss_bytes()
+        growth = rss_bytes() - rss_ref
+        assert growth < RSS_MARGIN, f"RSS grew by {growth / 2**20:.1f} MiB over {FRAMES} frames"
+        assert renderer.uploads == 1
