@@ -142,9 +142,9 @@ def test_depth_nearest_wins_and_ties_go_to_lowest_id(renderer):
     assert set(np.unique(ids)) <= {2, 3}   # layer 1 (ids 2, 3) beats the equal-depth layer 2
 
 
-@pytest.mark.parametrize("small_dim", [0, 1 << 20])
+@pytest.mark.parametrize("small_dim", [0, 120])
 def test_small_and_tile_routes_agree(renderer, small_dim):
-    """All triangles through the tiles (0) or all one-per-thread: same image as the mix."""
+    """All triangles through the tiles (0) or all up to 120 px one-per-thread: same image."""
     rng = np.random.default_rng(11)
     tris = np.concatenate([random_tris(rng, 300, -10, 260), random_tris(rng, 20, -100, 350)])
     scene, cam = soup_scene(tris), ndc_camera(W, H)

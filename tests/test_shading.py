@@ -3,14 +3,16 @@
 Every expected value is computed here in float64 from the documented model
 (``I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i`` in linear RGB, sRGB-encoded
 bytes) and the camera's own matrices, with rays through the pixel centres (x + 0.5, y + 0.5);
-see ``tests/analytic.py``.
+see ``tests/analytic.py`` (imported as a top-level module: pytest puts ``tests/`` on sys.path
+because it has no ``__init__.py``).
 
 Tolerances:
 * sRGB bytes: at most 1 apart (float32 on the device against float64 here flips a rounding
   only for values within a hair of a half step), and most pixels must match exactly.
-* linear outputs of flat geometry (planes, flat shading): rtol 1e-4, a few float32 ulps of the
-  quantities involved (1/d^2, pow(x, n)) and far below any modelling error (a wrong sign, a
-  missing factor, a wrong falloff exponent change values by percent).
+* linear outputs of flat geometry (planes, flat shading): rtol 2e-5 for pure Lambert, 1e-4
+  where pow(x, n) is involved (float32 pow amplifies relative error by ~n); measured errors
+  are ~1e-6, and any modelling error (a wrong sign, a missing factor, a wrong falloff
+  exponent, a linear ramp for the smoothstep) changes values by percent.
 * linear outputs on the tessellated sphere: the mesh is inscribed in the sphere, so the shading
   point and normal differ from the analytic ones by a first-order amount bounded by the
   largest chord gap (7.1e-5 of the radius for 6 subdivisions) times tan(angle to the viewer);
@@ -44,9 +46,8 @@ def fine_sphere():
     return wr.Mesh.from_arrays(v, f, normals=v), an.chord_gap(v, f)
 
 
-def _render(renderer, mesh, material, lights, cam, transform=None, outputs=ALL,
-            background=(0.0, 0.0, 0.0, 0.0)):
-    scene = wr.Scene(background)
+def _render(renderer, mesh, material, lights, cam, transform=None, outputs=ALL):
+    scene = wr.Scene()
     scene.add(mesh, material, transform=transform)
     for light in lights:
         scene.add(light)
@@ -262,10 +263,10 @@ def test_point_light_inverse_square(renderer):
         assert np.all(frame.triangle_id >= 0)
         want = 0.9 * np.asarray(mat.color) * rgb * cos / (d ** 2 if falloff else 1.0)
         got[falloff] = frame.color_linear[..., :3].astype(np.float64)
-        np.testing.assert_allclose(got[falloff], want, rtol=1e-4)
+        np.testing.assert_allclose(got[falloff], want, rtol=2e-5)
         _assert_bytes_match(frame.color[..., :3], want, np.ones(p.shape[:2], bool))
     # The two differ by exactly 1/d^2 per pixel (d from 0.8 to ~2.7 here, so 0.14..1.56).
-    np.testing.assert_allclose(got[True] / got[False], np.broadcast_to(1 / d ** 2, p.shape), rtol=1e-4)
+    np.testing.assert_allclose(got[True] / got[False], np.broadcast_to(1 / d ** 2, p.shape), rtol=2e-5)
     assert (1 / d ** 2).max() / (1 / d ** 2).min() > 8
 
 
@@ -392,8 +393,8 @@ def test_geometry_buffers(renderer, fine_sphere):
     excess = (frame.depth - z)[hit]
     assert np.all(excess >= -1e-5 * z[hit]), excess.min()
     assert np.all(excess <= (1.5 * gap * radii / cos_v + 1e-5 * z)[hit]), excess.max()
-    ray_distance = t[hit]
-    assert np.abs(ray_distance - z[hit]).max() > 0.05          # the two conventions differ here
+    ray_distance = np.linalg.norm(p - cam.eye, axis=-1)[hit]
+    assert np.abs(ray_distance - z[hit]).max() > 0.05      # the two conventions differ here
 
     # triangle_id: the pixel centre lies inside that face's projection (up to the 1/256 px
     # vertex snapping of the rasterizer).

@@ -38,6 +38,7 @@ QUICK_SCENES = ["ico2", "ico4", "overdraw"]
 SWEEP_SUBDIVISIONS = (2, 4, 5, 6, 7, 8)
 SWEEP_SIZES: list[Size] = [(256, 256), (512, 512), (1024, 1024), (1920, 1080)]
 FOV_Y = 45.0
+HOST_TIMINGS = ("gpu_wait+readback", "total")  # Frame.timings entries measured on the host
 LEGEND = ("ratio = wgraster / render pipeline; Mtri/s and Mpix/s are wgraster's; mask diff = pixels "
           "covered by exactly one renderer; colour diff = mean |RGB difference| (0..255) where both "
           "cover.")
@@ -430,11 +431,14 @@ def results_table(rows: list[Row]) -> str:
 
 
 def passes_table(rows: list[Row]) -> str:
-    """Per-pass medians of ``Frame.timings`` (ms) for every row."""
+    """Per-pass medians of ``Frame.timings`` (ms) for every row, and the sum of the GPU passes
+    (every entry but the host-side ``HOST_TIMINGS``) to hold against the host's wait."""
     keys = list(dict.fromkeys(k for r in rows for k in r.passes))
-    return markdown_table(["scene", "size"] + keys,
-                          [[r.scene, _size(r.size)] + [f"{r.passes.get(k, 0.0):.2f}" for k in keys]
-                           for r in rows])
+    gpu = [k for k in keys if k not in HOST_TIMINGS]
+    return markdown_table(
+        ["scene", "size"] + keys + ["sum of passes"],
+        [[r.scene, _size(r.size)] + [f"{r.passes.get(k, 0.0):.2f}" for k in keys]
+         + [f"{sum(r.passes.get(k, 0.0) for k in gpu):.2f}"] for r in rows])
 
 
 def memory_table(rows: list[Row]) -> str:
@@ -542,7 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; prints markdown tables to stdout, progress to stderr."""
     args = build_parser().parse_args(argv)
-    frames = args.frames or (2 if args.quick else 5)
+    frames = args.frames if args.frames is not None else (2 if args.quick else 5)
     warmup = args.warmup if args.warmup is not None else (1 if args.quick else 2)
     sizes = args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)
     names = args.scenes or (QUICK_SCENES if args.quick else list(SCENES))

@@ -60,9 +60,15 @@ def linear_grid(n: int, wg: int = WG_LINEAR) -> tuple[int, int, int]:
     return (MAX_GROUPS, -(-groups // MAX_GROUPS), 1)
 
 
+# shade's optional outputs: buffer -> define that makes shade write it
+SHADE_OUTPUTS = {"out_linear": "OUT_LINEAR", "out_depth": "OUT_DEPTH", "out_normal": "OUT_NORMAL",
+                 "out_ids": "OUT_IDS"}
+
+
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
-               vis64: bool) -> list[Step]:
-    """Every step of one frame, in order."""
+               vis64: bool, outputs: frozenset[str]) -> list[Step]:
+    """Every step of one frame, in order. ``outputs`` names the output buffers to write
+    (``out_color`` always); the others are bound to the placeholder buffer ``unused``."""
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if num_vertices:
         steps.append(Dispatch("transform", frozenset(), ((
@@ -93,9 +99,11 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
                     Bind("tile_queue"), Bind("tile_list"), Bind("status")), vis),
                     indirect=("dispatch", 12)),
             ]
-    steps.append(Dispatch("shade", frozenset(), ((
+    shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
+    steps.append(Dispatch("shade", shade_defines, ((
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-        Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"), Bind("clip"),
-        Bind("out_color"), Bind("out_linear"), Bind("out_depth"), Bind("out_normal"),
-        Bind("out_ids")),), (-(-width // 8), -(-height // 8), 1)))
+        Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
+        Bind("out_color"),
+        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)),),
+        (-(-width // 8), -(-height // 8), 1)))
     return steps

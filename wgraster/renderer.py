@@ -44,6 +44,8 @@ class Renderer:
         self.device, self.info = open_device(select_adapter(device), vis64)
         self.info: DeviceInfo
         self.pipelines = PipelineCache(self.device)
+        if not 0 <= small_dim <= 120:
+            raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         self.small_dim = int(small_dim)
         self.chunk_triangles = int(chunk_triangles)
         self.record_capacity = 1 << 12
@@ -158,12 +160,19 @@ class Renderer:
         self._upload("materials", pk.pack_materials(materials))
         self._upload("lights", pk.pack_lights(scene.lights))
 
-    def _frame_buffers(self, width: int, height: int) -> None:
+    def _frame_buffers(self, width: int, height: int, outputs: set[str]) -> None:
+        """Frame-sized buffers, the requested output buffers (others are released) and the
+        growable raster buffers."""
         n = width * height
         ntiles = -(-width // pk.TILE) * -(-height // pk.TILE)
         self._buffer("vis", n * 8, exact=True)
         for name, bpp in set(_OUT_BUFFERS.values()):
-            self._buffer(name, n * bpp, exact=True)
+            if name in outputs:
+                self._buffer(name, n * bpp, exact=True)
+            elif name in self._buffers:
+                self._buffers.pop(name).destroy()
+                self._bind_groups.clear()
+        self._buffer("unused", 16)
         for name in ("tile_count", "tile_fill", "tile_offset", "tile_queue"):
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
@@ -263,12 +272,13 @@ class Renderer:
         w, h = camera.width, camera.height
         tri_offsets = self._upload_geometry(scene)
         nt = self._num_triangles
-        reads = list(dict.fromkeys(_OUT_BUFFERS[o][0] for o in outputs)) + ["status"]
+        out_buffers = list(dict.fromkeys(["out_color"] + [_OUT_BUFFERS[o][0] for o in outputs]))
+        reads = [b for b in out_buffers if b != "out_color" or "color" in outputs] + ["status"]
         while True:
             chunks = [(s, min(self.chunk_triangles, nt - s)) for s in range(0, nt, self.chunk_triangles)]
-            self._frame_buffers(w, h)
+            self._frame_buffers(w, h, set(out_buffers))
             self._upload_frame(scene, camera, tri_offsets, chunks)
-            steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64)
+            steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers))
             data, timings = self._execute(steps, reads)
             status = np.frombuffer(data["status"], np.uint32)
             if status[pk.STATUS_NONFINITE]:

@@ -17,6 +17,9 @@ _HERE = Path(__file__).resolve().parent
 SHADER_DIR = _HERE.parent / "wgsl" if (_HERE.parent / "wgsl").is_dir() else _HERE / "wgsl"
 
 _DIRECTIVE = re.compile(r"^\s*#(import|ifdef|ifndef|else|endif)\b\s*(\w*)\s*$")
+_BINDING = re.compile(
+    r"@group\((\d+)\)\s*@binding\((\d+)\)\s*var<\s*(uniform|storage)\s*(?:,\s*(read_write|read))?\s*>")
+_BUFFER_TYPE = {"uniform": "uniform", "read": "read-only-storage", "read_write": "storage"}
 
 
 class ShaderError(RuntimeError):
@@ -83,8 +86,20 @@ class PipelineCache:
             code = preprocess(name, defines, self.root)
             module = self.device.create_shader_module(label=name, code=code)
             pipeline = self.device.create_compute_pipeline(
-                label=name, layout="auto", compute={"module": module, "entry_point": "main"}
+                label=name, layout=self._layout(code), compute={"module": module, "entry_point": "main"}
             )
             self._pipelines[key] = pipeline
             self.compiled += 1
         return pipeline
+
+    def _layout(self, code: str) -> wgpu.GPUPipelineLayout:
+        """An explicit layout from the declarations, so a variant that leaves a binding unused
+        (say, an output that was not requested) keeps the same bind group shape."""
+        groups: dict[int, list[dict]] = {}
+        for g, b, space, access in _BINDING.findall(code):
+            kind = _BUFFER_TYPE["uniform" if space == "uniform" else (access or "read")]
+            groups.setdefault(int(g), []).append({
+                "binding": int(b), "visibility": wgpu.ShaderStage.COMPUTE, "buffer": {"type": kind}})
+        layouts = [self.device.create_bind_group_layout(entries=groups.get(i, []))
+                   for i in range(max(groups, default=-1) + 1)]
+        return self.device.create_pipeline_layout(bind_group_layouts=layouts)

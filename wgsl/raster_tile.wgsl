@@ -38,11 +38,29 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
         if (x < t.bbox.x || x > t.bbox.z || y < t.bbox.y || y > t.bbox.w) {
             continue;
         }
-        let e0 = edge(t.v1, t.v2, p);
-        let e1 = edge(t.v2, t.v0, p);
-        let e2 = edge(t.v0, t.v1, p);
-        if (e0 - edge_bias(t.v1, t.v2) < 0li || e1 - edge_bias(t.v2, t.v0) < 0li ||
-            e2 - edge_bias(t.v0, t.v1) < 0li) {
+        // 32-bit edge functions when the triangle is narrow enough to be exact, else 64-bit.
+        var inside: bool;
+        var e1: f32;
+        var e2: f32;
+        let ext = max(max(t.v0, t.v1), t.v2) - min(min(t.v0, t.v1), t.v2);
+        if (max(ext.x, ext.y) <= NARROW_EXTENT) {
+            let a0 = edge32(t.v1, t.v2, p);
+            let a1 = edge32(t.v2, t.v0, p);
+            let a2 = edge32(t.v0, t.v1, p);
+            inside = a0 >= i32(edge_bias(t.v1, t.v2)) && a1 >= i32(edge_bias(t.v2, t.v0)) &&
+                     a2 >= i32(edge_bias(t.v0, t.v1));
+            e1 = f32(a1);
+            e2 = f32(a2);
+        } else {
+            let a0 = edge(t.v1, t.v2, p);
+            let a1 = edge(t.v2, t.v0, p);
+            let a2 = edge(t.v0, t.v1, p);
+            inside = a0 >= edge_bias(t.v1, t.v2) && a1 >= edge_bias(t.v2, t.v0) &&
+                     a2 >= edge_bias(t.v0, t.v1);
+            e1 = f32(a1);
+            e2 = f32(a2);
+        }
+        if (!inside) {
             continue;
         }
         let d = depth_at(e1, e2, t.z);

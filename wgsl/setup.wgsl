@@ -93,20 +93,21 @@ fn clip_poly(n: u32, k: u32) -> u32 {
     return m;
 }
 
+// One thread walks the pixel bbox of a small (narrow) triangle with 32-bit edge functions.
 fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32) {
-    let b0 = edge_bias(v1, v2);
-    let b1 = edge_bias(v2, v0);
-    let b2 = edge_bias(v0, v1);
+    let b0 = i32(edge_bias(v1, v2));
+    let b1 = i32(edge_bias(v2, v0));
+    let b2 = i32(edge_bias(v0, v1));
     let ikey = ~id;
     let width = i32(frame.size.x);
     for (var y = bb.y; y <= bb.w; y++) {
         for (var x = bb.x; x <= bb.z; x++) {
             let p = pixel_centre(x, y);
-            let e0 = edge(v1, v2, p);
-            let e1 = edge(v2, v0, p);
-            let e2 = edge(v0, v1, p);
-            if (e0 - b0 >= 0li && e1 - b1 >= 0li && e2 - b2 >= 0li) {
-                let d = depth_at(e1, e2, z);
+            let e0 = edge32(v1, v2, p);
+            let e1 = edge32(v2, v0, p);
+            let e2 = edge32(v0, v1, p);
+            if (e0 >= b0 && e1 >= b1 && e2 >= b2) {
+                let d = depth_at(f32(e1), f32(e2), z);
                 if (d <= 1.0) {
                     vis_write(u32(y * width + x), depth_key(d), ikey);
                 }
@@ -165,6 +166,7 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool) {
     let bb = vec4i(pmin, pmax);
     let zz = vec4f(z, 1.0 / f32(area));
     let ext = pmax - pmin;
+    // small_dim <= 120 (host-checked), so small triangles are narrow: edge32 is exact.
     if (ext.x < frame.small_dim && ext.y < frame.small_dim) {
         rasterize_small(v0, v1, v2, zz, bb, id);
     } else {

@@ -16,6 +16,15 @@ fn edge(a: vec2i, b: vec2i, p: vec2i) -> i64 {
     return i64(b.x - a.x) * i64(p.y - a.y) - i64(b.y - a.y) * i64(p.x - a.x);
 }
 
+// The same edge function in 32 bits: exact when |b - a| and |p - a| are below 2^15 in
+// every coordinate (a triangle narrower than 128 px, p inside its bbox).
+fn edge32(a: vec2i, b: vec2i, p: vec2i) -> i32 {
+    return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
+}
+
+// Largest bbox extent, in 1/256 px, for which edge32 cannot overflow.
+const NARROW_EXTENT: i32 = 32767;
+
 // 0 for a top or left edge, 1 otherwise: a pixel centre is inside when edge - bias >= 0.
 fn edge_bias(a: vec2i, b: vec2i) -> i64 {
     let dx = b.x - a.x;
@@ -33,8 +42,8 @@ fn pixel_centre(x: i32, y: i32) -> vec2i {
 
 // NDC depth at a pixel from its unbiased edge values e1 = edge(v2, v0), e2 = edge(v0, v1).
 // Exact for triangles of constant depth.
-fn depth_at(e1: i64, e2: i64, z: vec4f) -> f32 {
-    let d = z.x + (f32(e1) * (z.y - z.x) + f32(e2) * (z.z - z.x)) * z.w;
+fn depth_at(e1: f32, e2: f32, z: vec4f) -> f32 {
+    let d = z.x + (e1 * (z.y - z.x) + e2 * (z.z - z.x)) * z.w;
     return max(d, 0.0);
 }
 
