@@ -27,7 +27,7 @@ def mat_cols(m: np.ndarray) -> np.ndarray:
 
 
 def pack_rgba8(rgba) -> int:
-    b = np.round(np.clip(np.asarray(rgba, dtype=np.float64), 0, 1) * 255).astype(np.uint32)
+    b = np.floor(np.clip(np.asarray(rgba, dtype=np.float64), 0, 1) * 255 + 0.5).astype(np.uint32)  # as pack4x8unorm
     return int(b[0] | (b[1] << 8) | (b[2] << 16) | (b[3] << 24))
 
 

@@ -66,15 +66,20 @@ SHADE_OUTPUTS = {"out_linear": "OUT_LINEAR", "out_depth": "OUT_DEPTH", "out_norm
 
 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
-               vis64: bool, outputs: frozenset[str]) -> list[Step]:
+               vis64: bool, outputs: frozenset[str], gouraud: bool) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
-    (``out_color`` always); the others are bound to the placeholder buffer ``unused``."""
+    (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
+    ``gouraud``: some material uses Gouraud shading, so vertices are lit first."""
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if num_vertices:
         steps.append(Dispatch("transform", frozenset(), ((
             Bind("frame"), Bind("positions"), Bind("normals"), Bind("vert_instance"),
             Bind("instances"), Bind("world_pos"), Bind("world_normal"), Bind("clip")),),
             linear_grid(num_vertices)))
+    if num_vertices and gouraud:
+        steps.append(Dispatch("light_vertices", frozenset(), ((
+            Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
+            Bind("world_pos"), Bind("world_normal"), Bind("vertex_color")),), linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     vis = (Bind("vis"),)
     for defines in phases:
@@ -103,7 +108,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     steps.append(Dispatch("shade", shade_defines, ((
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
         Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
-        Bind("out_color"),
+        Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"),
         *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)),),
         (-(-width // 8), -(-height // 8), 1)))
     return steps

@@ -131,6 +131,7 @@ class Renderer:
             self._upload(name, data, exact=True)
         for name in ("world_pos", "world_normal", "clip"):
             self._buffer(name, nv * 16, exact=True)
+        self._buffer("vertex_color", nv * 32, exact=True)
         self._geometry_key = key
         self._num_vertices, self._num_triangles = nv, nt
         self.uploads += 1
@@ -173,6 +174,7 @@ class Renderer:
                 self._buffers.pop(name).destroy()
                 self._bind_groups.clear()
         self._buffer("unused", 16)
+        self._buffer("unused_read", 16)
         for name in ("tile_count", "tile_fill", "tile_offset", "tile_queue"):
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
@@ -180,7 +182,7 @@ class Renderer:
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
-                     "world_normal", "clip"):
+                     "world_normal", "clip", "vertex_color"):
             self._buffer(name, 16)
 
     # -- execution ---------------------------------------------------------------------------
@@ -199,11 +201,37 @@ class Renderer:
             self._bind_groups[key] = bg
         return bg
 
-    def _execute(self, steps: list[Step], reads: list[str]) -> tuple[dict[str, bytes], dict[str, float]]:
-        """Record and submit the plan, then copy ``reads`` (buffer names) back to the host."""
+    def _record(self, enc: wgpu.GPUCommandEncoder, step: Step, timestamp: int | None) -> None:
+        """Record one clear or dispatch (with timestamp queries 2k, 2k + 1 when given)."""
+        if isinstance(step, Clear):
+            enc.clear_buffer(self._buffers[step.buffer], step.offset, step.size)
+            return
+        pipeline = self.pipelines.get(step.name, step.defines)
+        tw = None
+        if timestamp is not None:
+            tw = {"query_set": self._query_set, "beginning_of_pass_write_index": 2 * timestamp,
+                  "end_of_pass_write_index": 2 * timestamp + 1}
+        cp = enc.begin_compute_pass(timestamp_writes=tw)
+        cp.set_pipeline(pipeline)
+        for gi in range(len(step.groups)):
+            cp.set_bind_group(gi, self._bind_group(pipeline, step, gi))
+        if step.indirect is not None:
+            cp.dispatch_workgroups_indirect(self._buffers[step.indirect[0]], step.indirect[1])
+        else:
+            cp.dispatch_workgroups(*step.grid)
+        cp.end()
+
+    def _execute(self, steps: list[Step], reads: list[str],
+                 profile: bool) -> tuple[dict[str, bytes], dict[str, float]]:
+        """Record and submit the plan, then copy ``reads`` (buffer names) back to the host.
+
+        Per-pass times come from timestamp queries on GPUs. On CPU adapters (lavapipe)
+        timestamps do not bracket the work, so ``profile=True`` instead submits every pass on
+        its own and waits for it (wall clock; slower overall, honest per pass)."""
         dev = self.device
+        timings: dict[str, float] = {}
         dispatches = [s for s in steps if isinstance(s, Dispatch)]
-        use_ts = self.info.timestamps
+        use_ts = self.info.timestamps and self.info.adapter_type != "CPU" and not profile
         if use_ts:
             count = 2 * len(dispatches)
             if self._query_set is None or self._query_set.count < count:
@@ -213,25 +241,19 @@ class Renderer:
         enc = dev.create_command_encoder()
         k = 0
         for step in steps:
-            if isinstance(step, Clear):
-                buf = self._buffers[step.buffer]
-                enc.clear_buffer(buf, step.offset, step.size)
+            if profile and isinstance(step, Dispatch):
+                dev.queue.submit([enc.finish()])
+                dev.queue.read_buffer(self._buffers["unused"])   # wait for what came before
+                t0 = time.perf_counter()
+                enc = dev.create_command_encoder()
+                self._record(enc, step, None)
+                dev.queue.submit([enc.finish()])
+                dev.queue.read_buffer(self._buffers["unused"])
+                timings[step.name] = timings.get(step.name, 0.0) + (time.perf_counter() - t0) * 1e3
+                enc = dev.create_command_encoder()
                 continue
-            pipeline = self.pipelines.get(step.name, step.defines)
-            tw = None
-            if use_ts:
-                tw = {"query_set": self._query_set, "beginning_of_pass_write_index": 2 * k,
-                      "end_of_pass_write_index": 2 * k + 1}
-            cp = enc.begin_compute_pass(timestamp_writes=tw)
-            cp.set_pipeline(pipeline)
-            for gi in range(len(step.groups)):
-                cp.set_bind_group(gi, self._bind_group(pipeline, step, gi))
-            if step.indirect is not None:
-                cp.dispatch_workgroups_indirect(self._buffers[step.indirect[0]], step.indirect[1])
-            else:
-                cp.dispatch_workgroups(*step.grid)
-            cp.end()
-            k += 1
+            self._record(enc, step, k if use_ts and isinstance(step, Dispatch) else None)
+            k += isinstance(step, Dispatch)
         if use_ts:
             reads = reads + ["timestamps"]
             enc.resolve_query_set(self._query_set, 0, 2 * k, self._buffers["timestamps"], 0)
@@ -240,28 +262,29 @@ class Renderer:
             offsets.append(total)
             total += self._buffers[name].size
         staging = self._buffer("staging", total, wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
-        for name, off in zip(reads, offsets, strict=False):
+        for name, off in zip(reads, offsets):
             enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
         dev.queue.submit([enc.finish()])
         t0 = time.perf_counter()
         staging.map_sync(wgpu.MapMode.READ, 0, total)
-        raw = staging.read_mapped(0, total, copy=True)
+        raw = staging.read_mapped(0, total, copy=False)
+        data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
+                for name, off in zip(reads, offsets)}
         staging.unmap()
-        wait_ms = (time.perf_counter() - t0) * 1e3
-        data = {name: bytes(raw[off:off + self._buffers[name].size]) for name, off in zip(reads, offsets, strict=False)}
-        timings: dict[str, float] = {}
+        timings["wait+readback" if profile else "gpu+readback"] = (time.perf_counter() - t0) * 1e3
         if use_ts:
-            ts = np.frombuffer(data.pop("timestamps"), np.uint64)[: 2 * k].astype(np.int64)
-            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2), strict=False):
+            ts = data.pop("timestamps").view(np.uint64)[: 2 * k].astype(np.int64)
+            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2)):
                 timings[step.name] = timings.get(step.name, 0.0) + max(0, b - a) / 1e6
-        timings["gpu_wait+readback"] = wait_ms
         return data, timings
 
     # -- public ------------------------------------------------------------------------------
-    def render(self, scene: Scene, camera: Camera,
-               outputs: Iterable[str] = DEFAULT_OUTPUTS) -> Frame:
+    def render(self, scene: Scene, camera: Camera, outputs: Iterable[str] = DEFAULT_OUTPUTS,
+               profile: bool = False) -> Frame:
         """Render ``scene`` through ``camera`` and read back ``outputs`` (any of
-        ``OUTPUTS``; all but ``color_linear`` by default)."""
+        ``OUTPUTS``; all but ``color_linear`` by default). ``frame.timings`` holds ms per pass
+        (GPU timestamps where trustworthy, or with ``profile=True`` wall clock per pass),
+        plus ``total``."""
         t_start = time.perf_counter()
         outputs = tuple(dict.fromkeys(outputs))
         unknown = [o for o in outputs if o not in OUTPUTS]
@@ -278,9 +301,11 @@ class Renderer:
             chunks = [(s, min(self.chunk_triangles, nt - s)) for s in range(0, nt, self.chunk_triangles)]
             self._frame_buffers(w, h, set(out_buffers))
             self._upload_frame(scene, camera, tri_offsets, chunks)
-            steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers))
-            data, timings = self._execute(steps, reads)
-            status = np.frombuffer(data["status"], np.uint32)
+            gouraud = any(n.mesh is not None and n.material.shading == "gouraud" for n in scene.nodes)
+            steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
+                               gouraud)
+            data, timings = self._execute(steps, reads, profile)
+            status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:
                 raise ValueError(
                     f"{status[pk.STATUS_NONFINITE]} triangles have NaN/inf clip-space "

@@ -1,8 +1,12 @@
 // shade: one thread per pixel; deferred material evaluation from the visibility buffer.
 //   key -> triangle -> perspective-correct barycentrics (solved in homogeneous clip space,
 //   so near-clipped triangles interpolate correctly) -> position and normal -> lights.
+//   Lighting is evaluated once per pixel whatever the mode (a CPU SIMD backend runs every
+//   branch a lane takes, so the modes only choose the inputs): flat lights the face
+//   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
+//   interpolates the vertex colours of light_vertices.
 // Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal.
+//        world_normal, vertex_color.
 // Writes: out_color (sRGB rgba8) always; with OUT_LINEAR out_linear (linear rgba f32),
 //         OUT_DEPTH out_depth (camera-space z, +inf background), OUT_NORMAL out_normal
 //         (world-space unit normal, 0 background), OUT_IDS out_ids (triangle id within its
@@ -20,11 +24,12 @@
 @group(0) @binding(6) var<storage, read> lights: array<Light>;
 @group(0) @binding(7) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(8) var<storage, read> world_normal: array<vec4f>;
-@group(0) @binding(9) var<storage, read_write> out_color: array<u32>;
-@group(0) @binding(10) var<storage, read_write> out_linear: array<vec4f>;
-@group(0) @binding(11) var<storage, read_write> out_depth: array<f32>;
-@group(0) @binding(12) var<storage, read_write> out_normal: array<f32>;
-@group(0) @binding(13) var<storage, read_write> out_ids: array<vec2i>;
+@group(0) @binding(9) var<storage, read> vertex_color: array<vec4f>;
+@group(0) @binding(10) var<storage, read_write> out_color: array<u32>;
+@group(0) @binding(11) var<storage, read_write> out_linear: array<vec4f>;
+@group(0) @binding(12) var<storage, read_write> out_depth: array<f32>;
+@group(0) @binding(13) var<storage, read_write> out_normal: array<f32>;
+@group(0) @binding(14) var<storage, read_write> out_ids: array<vec2i>;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
@@ -85,20 +90,17 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     face_n = face_n * sgn;
 
     var n = face_n;
-    var radiance: vec3f;
-    if (m.shading == SHADING_FLAT) {
-        radiance = illuminate(m, (p0 + p1 + p2) / 3.0, n);
-    } else {
-        let n0 = world_normal[f.x].xyz * sgn;
-        let n1 = world_normal[f.y].xyz * sgn;
-        let n2 = world_normal[f.z].xyz * sgn;
-        n = normalize(b.x * n0 + b.y * n1 + b.z * n2);
-        if (m.shading == SHADING_GOURAUD) {
-            radiance = b.x * illuminate(m, p0, n0) + b.y * illuminate(m, p1, n1) +
-                       b.z * illuminate(m, p2, n2);
-        } else {
-            radiance = illuminate(m, pos, n);
-        }
+    var at = (p0 + p1 + p2) / 3.0;
+    if (m.shading != SHADING_FLAT) {
+        n = normalize(b.x * world_normal[f.x].xyz + b.y * world_normal[f.y].xyz +
+                      b.z * world_normal[f.z].xyz) * sgn;
+        at = pos;
+    }
+    var radiance = illuminate(m, at, n);
+    if (m.shading == SHADING_GOURAUD) {
+        let side = select(0u, 1u, flip);
+        radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +
+                   b.z * vertex_color[2u * f.z + side].rgb;
     }
     out_color[p] = pack4x8unorm(vec4f(linear_to_srgb(radiance), 1.0));
     let ids = vec2i(i32(tri - instances[inst].tri_offset), i32(instances[inst].node));

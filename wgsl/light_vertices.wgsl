@@ -1,0 +1,35 @@
+// light_vertices: Gouraud shading's per-vertex lighting (the notes: "compute RGB colour at
+// each vertex"), for vertices of Gouraud materials only. Double-sided materials also get the
+// colour of the back side (normal flipped), which shade uses on visible back faces.
+// Reads: frame, vert_instance, instances, materials, lights, world_pos, world_normal.
+// Writes: vertex_color[2v] (front), vertex_color[2v + 1] (back), linear rgb.
+#import types
+#import dispatch
+#import lighting
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> vert_instance: array<u32>;
+@group(0) @binding(2) var<storage, read> instances: array<Instance>;
+@group(0) @binding(3) var<storage, read> materials: array<Material>;
+@group(0) @binding(4) var<storage, read> lights: array<Light>;
+@group(0) @binding(5) var<storage, read> world_pos: array<vec4f>;
+@group(0) @binding(6) var<storage, read> world_normal: array<vec4f>;
+@group(0) @binding(7) var<storage, read_write> vertex_color: array<vec4f>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
+    let v = linear_index(gid, nwg);
+    if (v >= arrayLength(&vert_instance)) {
+        return;
+    }
+    let m = materials[instances[vert_instance[v]].material];
+    if (m.shading != SHADING_GOURAUD) {
+        return;
+    }
+    let p = world_pos[v].xyz;
+    let n = world_normal[v].xyz;
+    vertex_color[2u * v] = vec4f(illuminate(m, p, n), 1.0);
+    if (m.double_sided != 0u) {
+        vertex_color[2u * v + 1u] = vec4f(illuminate(m, p, -n), 1.0);
+    }
+}
