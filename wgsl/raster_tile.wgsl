@@ -1,6 +1,7 @@
-// raster_tile: one TILE x TILE workgroup per non-empty tile, one thread per pixel. Each
-// thread walks its tile's list with plain register depth compares and makes a single
-// visibility-buffer write at the end.
+// raster_tile: one workgroup per non-empty TILE x TILE tile. Each of its TILE x (TILE / 4)
+// threads owns a vertical strip of 4 pixels, walks the tile's list once, evaluates the edge
+// functions at its first pixel and steps them down the strip with additions, keeps the
+// nearest (depth, id) per pixel in registers and makes one visibility write per pixel.
 // Reads: frame, records, tile_offset, tile_count, tile_queue, tile_list, status.
 // Writes: vis.
 #import types
@@ -15,7 +16,24 @@
 @group(0) @binding(5) var<storage, read> tile_list: array<u32>;
 @group(0) @binding(6) var<storage, read> status: array<u32>;
 
-@compute @workgroup_size(16, 16)
+const STRIP: i32 = 4;
+
+// Keep fragment (e1, e2 = unbiased edge values, inside = passes all biased tests) of t if it
+// is nearer than the strip pixel's best so far.
+fn keep(inside: bool, e1: f32, e2: f32, t: RasterTri, bd: ptr<function, u32>,
+        bi: ptr<function, u32>) {
+    if (inside) {
+        let d = depth_at(e1, e2, t.z);
+        let dk = depth_key(d);
+        let ik = ~t.id;
+        if (d <= 1.0 && (dk > *bd || (dk == *bd && ik > *bi))) {
+            *bd = dk;
+            *bi = ik;
+        }
+    }
+}
+
+@compute @workgroup_size(16, 4)
 fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     let k = wid.x + wid.y * nwg.x;
@@ -24,57 +42,51 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     }
     let tile = tile_queue[k];
     let x = i32((tile % frame.tiles.x) * TILE + lid.x);
-    let y = i32((tile / frame.tiles.x) * TILE + lid.y);
-    if (x >= i32(frame.size.x) || y >= i32(frame.size.y)) {
+    let y0 = i32((tile / frame.tiles.x) * TILE + lid.y * u32(STRIP));
+    if (x >= i32(frame.size.x) || y0 >= i32(frame.size.y)) {
         return;
     }
-    let p = pixel_centre(x, y);
-    var best_d = 0u;
-    var best_i = 0u;
+    let p = pixel_centre(x, y0);
+    // nearest (depth key, id key) so far of the strip's 4 pixels
+    var d0 = 0u; var d1 = 0u; var d2 = 0u; var d3 = 0u;
+    var i0 = 0u; var i1 = 0u; var i2 = 0u; var i3 = 0u;
     let first = tile_offset[tile];
     let last = first + tile_count[tile];
     for (var j = first; j < last; j++) {
         let t = records[tile_list[j]];
-        if (x < t.bbox.x || x > t.bbox.z || y < t.bbox.y || y > t.bbox.w) {
+        if (x < t.bbox.x || x > t.bbox.z || y0 + STRIP <= t.bbox.y || y0 > t.bbox.w) {
             continue;
         }
-        // 32-bit edge functions when the triangle is narrow enough to be exact, else 64-bit.
-        var inside: bool;
-        var e1: f32;
-        var e2: f32;
+        let b = vec3i(i32(edge_bias(t.v1, t.v2)), i32(edge_bias(t.v2, t.v0)), i32(edge_bias(t.v0, t.v1)));
         let ext = max(max(t.v0, t.v1), t.v2) - min(min(t.v0, t.v1), t.v2);
         if (max(ext.x, ext.y) <= NARROW_EXTENT) {
-            let a0 = edge32(t.v1, t.v2, p);
-            let a1 = edge32(t.v2, t.v0, p);
-            let a2 = edge32(t.v0, t.v1, p);
-            inside = a0 >= i32(edge_bias(t.v1, t.v2)) && a1 >= i32(edge_bias(t.v2, t.v0)) &&
-                     a2 >= i32(edge_bias(t.v0, t.v1));
-            e1 = f32(a1);
-            e2 = f32(a2);
+            // change of each edge function a -> b from one pixel row to the next: 256 (b.x - a.x)
+            let step = 256 * vec3i(t.v2.x - t.v1.x, t.v0.x - t.v2.x, t.v1.x - t.v0.x);
+            let e = vec3i(edge32(t.v1, t.v2, p), edge32(t.v2, t.v0, p), edge32(t.v0, t.v1, p));
+            let ea = e + step;
+            let eb = ea + step;
+            let ec = eb + step;
+            keep(all(e >= b), f32(e.y), f32(e.z), t, &d0, &i0);
+            keep(all(ea >= b), f32(ea.y), f32(ea.z), t, &d1, &i1);
+            keep(all(eb >= b), f32(eb.y), f32(eb.z), t, &d2, &i2);
+            keep(all(ec >= b), f32(ec.y), f32(ec.z), t, &d3, &i3);
         } else {
-            let a0 = edge(t.v1, t.v2, p);
-            let a1 = edge(t.v2, t.v0, p);
-            let a2 = edge(t.v0, t.v1, p);
-            inside = a0 >= edge_bias(t.v1, t.v2) && a1 >= edge_bias(t.v2, t.v0) &&
-                     a2 >= edge_bias(t.v0, t.v1);
-            e1 = f32(a1);
-            e2 = f32(a2);
-        }
-        if (!inside) {
-            continue;
-        }
-        let d = depth_at(e1, e2, t.z);
-        if (d > 1.0) {
-            continue;
-        }
-        let dk = depth_key(d);
-        let ik = ~t.id;
-        if (dk > best_d || (dk == best_d && ik > best_i)) {
-            best_d = dk;
-            best_i = ik;
+            let bb = vec3<i64>(i64(b.x), i64(b.y), i64(b.z));
+            let s = 256li * vec3<i64>(i64(t.v2.x - t.v1.x), i64(t.v0.x - t.v2.x), i64(t.v1.x - t.v0.x));
+            let e = vec3<i64>(edge(t.v1, t.v2, p), edge(t.v2, t.v0, p), edge(t.v0, t.v1, p));
+            let ea = e + s;
+            let eb = ea + s;
+            let ec = eb + s;
+            keep(all(e >= bb), f32(e.y), f32(e.z), t, &d0, &i0);
+            keep(all(ea >= bb), f32(ea.y), f32(ea.z), t, &d1, &i1);
+            keep(all(eb >= bb), f32(eb.y), f32(eb.z), t, &d2, &i2);
+            keep(all(ec >= bb), f32(ec.y), f32(ec.z), t, &d3, &i3);
         }
     }
-    if (best_d != 0u) {
-        vis_write(u32(y) * frame.size.x + u32(x), best_d, best_i);
-    }
+    let row = u32(y0) * frame.size.x + u32(x);
+    let h = i32(frame.size.y);
+    if (d0 != 0u) { vis_write(row, d0, i0); }
+    if (d1 != 0u && y0 + 1 < h) { vis_write(row + frame.size.x, d1, i1); }
+    if (d2 != 0u && y0 + 2 < h) { vis_write(row + 2u * frame.size.x, d2, i2); }
+    if (d3 != 0u && y0 + 3 < h) { vis_write(row + 3u * frame.size.x, d3, i3); }
 }
