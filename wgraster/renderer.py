@@ -262,19 +262,19 @@ class Renderer:
             offsets.append(total)
             total += self._buffers[name].size
         staging = self._buffer("staging", total, wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
-        for name, off in zip(reads, offsets):
+        for name, off in zip(reads, offsets, strict=True):
             enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
         dev.queue.submit([enc.finish()])
         t0 = time.perf_counter()
         staging.map_sync(wgpu.MapMode.READ, 0, total)
         raw = staging.read_mapped(0, total, copy=False)
         data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
-                for name, off in zip(reads, offsets)}
+                for name, off in zip(reads, offsets, strict=True)}
         staging.unmap()
         timings["wait+readback" if profile else "gpu+readback"] = (time.perf_counter() - t0) * 1e3
         if use_ts:
             ts = data.pop("timestamps").view(np.uint64)[: 2 * k].astype(np.int64)
-            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2)):
+            for step, (a, b) in zip(dispatches, ts.reshape(-1, 2), strict=True):
                 timings[step.name] = timings.get(step.name, 0.0) + max(0, b - a) / 1e6
         return data, timings
 

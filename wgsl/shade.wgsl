@@ -30,6 +30,7 @@
 @group(0) @binding(12) var<storage, read_write> out_depth: array<f32>;
 @group(0) @binding(13) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(14) var<storage, read_write> out_ids: array<vec2i>;
+@group(0) @binding(15) var<storage, read> clip: array<vec4f>;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
@@ -74,9 +75,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // triangle's plane that projects onto the pixel, solved in homogeneous coordinates.
     let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
                     1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
-    let c0 = frame.view_proj * vec4f(p0, 1.0);
-    let c1 = frame.view_proj * vec4f(p1, 1.0);
-    let c2 = frame.view_proj * vec4f(p2, 1.0);
+    let c0 = clip[f.x];
+    let c1 = clip[f.y];
+    let c2 = clip[f.z];
     let ex = vec3f(c0.x - ndc.x * c0.w, c1.x - ndc.x * c1.w, c2.x - ndc.x * c2.w);
     let ey = vec3f(c0.y - ndc.y * c0.w, c1.y - ndc.y * c1.w, c2.y - ndc.y * c2.w);
     var b = cross(ex, ey);
