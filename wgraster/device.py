@@ -100,7 +100,7 @@ def open_device(
     limits = {
         "max-storage-buffer-binding-size": lim["max-storage-buffer-binding-size"],
         "max-buffer-size": lim["max-buffer-size"],
-        "max-storage-buffers-per-shader-stage": min(16, lim["max-storage-buffers-per-shader-stage"]),
+        "max-storage-buffers-per-shader-stage": min(32, lim["max-storage-buffers-per-shader-stage"]),
     }
     device = adapter.request_device_sync(
         label="wgraster", required_features=features, required_limits=limits

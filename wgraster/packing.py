@@ -6,12 +6,14 @@ import numpy as np
 
 from .camera import Camera
 from .scene import SHADING_MODES, AmbientLight, DirectionalLight, Light, Material, PointLight, SpotLight
+from .shadows import ShadowView
 
 FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
 CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
 INSTANCE_WORDS = 36
 MATERIAL_WORDS = 20
-LIGHT_WORDS = 20
+LIGHT_WORDS = 28
+SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 STATUS_WORDS = 8
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
@@ -96,25 +98,43 @@ def pack_materials(materials: list[Material]) -> np.ndarray:
     return w.ravel()
 
 
-def pack_lights(lights: list[Light]) -> np.ndarray:
-    """Every non-ambient light (ambient ones are summed into Frame.ambient)."""
+def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:
+    """Every non-ambient light (ambient ones are summed into Frame.ambient), with the range
+    of its shadow views."""
     direct = [light for light in lights if not isinstance(light, AmbientLight)]
     w = np.zeros((max(len(direct), 1), LIGHT_WORDS), dtype=np.uint32)
     f = w.view(np.float32)
     for i, light in enumerate(direct):
         f[i, 0:3] = np.asarray(light.color, dtype=np.float64) * light.intensity
+        mine = [k for k, v in enumerate(views) if v.light == i]
+        if mine:
+            w[i, 16:19] = mine[0], len(mine), light.shadow.pcf
+            f[i, 20:22] = light.shadow.normal_offset, light.shadow.light_offset
         if isinstance(light, DirectionalLight):
             f[i, 8:11] = light.direction
-            w[i, 16] = 0
-            continue
-        f[i, 4:7] = light.position
-        f[i, 15] = 1.0 if light.falloff else 0.0
+            w[i, 24] = 0
+        else:
+            f[i, 4:7] = light.position
+            f[i, 15] = 1.0 if light.falloff else 0.0
         if isinstance(light, PointLight):
-            w[i, 16] = 1
+            w[i, 24] = 1
         elif isinstance(light, SpotLight):
             f[i, 8:11] = light.direction
             f[i, 12] = np.cos(np.radians(light.inner_angle))
             f[i, 13] = np.cos(np.radians(light.outer_angle))
             f[i, 14] = light.exponent
-            w[i, 16] = 2
+            w[i, 24] = 2
+    if not np.all(np.isfinite(f)):
+        raise ValueError("light parameters must be finite")
+    return w.ravel()
+
+
+def pack_shadow_views(views: list[ShadowView], offsets: list[int]) -> np.ndarray:
+    """struct ShadowView per map; ``offsets`` are each map's first texel in shadow_maps."""
+    w = np.zeros((max(len(views), 1), SHADOW_VIEW_WORDS), dtype=np.uint32)
+    f = w.view(np.float32)
+    for i, (v, off) in enumerate(zip(views, offsets, strict=True)):
+        f[i, 0:16] = mat_cols(v.camera.projection_matrix @ v.camera.view_matrix)
+        f[i, 16:18] = v.texel, 0.0 if v.camera.orthographic else 1.0
+        w[i, 20:22] = off, v.camera.width
     return w.ravel()

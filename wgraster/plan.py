@@ -3,8 +3,10 @@
 The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Reading this
 file top to bottom is reading the pipeline:
 
-    transform -> per chunk of triangles: [clear bins, setup (+ small-triangle raster),
-    bin_scan, bin_scatter, raster_tile] -> shade
+    [per shadow map: transform (clip only) -> raster (depth only)] -> transform ->
+    [light_vertices] -> raster -> shade
+    where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
+    bin_scan, bin_scatter, raster_tile]
 
 Without 64-bit atomics the chunk loop runs twice (PHASE_DEPTH, then PHASE_ID).
 """
@@ -13,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .packing import CHUNK_STRIDE, STATUS_RECORDS
+from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_RECORDS
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, bin_scatter)
 MAX_GROUPS = 65535
@@ -47,6 +49,11 @@ class Dispatch:
     groups: tuple[tuple[Bind, ...], ...]
     grid: tuple[int, int, int] = (0, 0, 0)
     indirect: tuple[str, int] | None = None
+    label: str = ""         # name in frame.timings; the shader name when empty
+
+    @property
+    def timing_name(self) -> str:
+        return self.label or self.name
 
 
 Step = Clear | Dispatch
@@ -65,50 +72,84 @@ SHADE_OUTPUTS = {"out_linear": "OUT_LINEAR", "out_depth": "OUT_DEPTH", "out_norm
                  "out_ids": "OUT_IDS"}
 
 
+@dataclass(frozen=True)
+class ShadowMap:
+    """Where shadow view k of the frame lives: resolution and first texel in shadow_maps."""
+
+    resolution: int
+    offset: int
+
+
+def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: int) -> Dispatch:
+    return Dispatch("transform", defines, ((
+        frame, Bind("positions"), Bind("normals"), Bind("vert_instance"), Bind("instances"),
+        Bind("world_pos"), Bind("world_normal"), Bind(clip)),), linear_grid(num_vertices))
+
+
+def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
+            label: str) -> list[Step]:
+    """Setup, binning and tile raster of every chunk of triangles into one visibility target."""
+    steps: list[Step] = []
+    for i, (_, count) in enumerate(chunks):
+        steps += [
+            Clear("status", 4 * STATUS_RECORDS, 4),
+            Clear("tile_count"),
+            Clear("tile_fill"),
+            Dispatch("setup", defines, ((
+                frame, Bind("chunk", i * CHUNK_STRIDE, 16), Bind("faces"), Bind("vert_instance"),
+                Bind("instances"), Bind("materials"), Bind(clip), Bind("records"), Bind("tile_count"),
+                Bind("status")), (vis,)), linear_grid(count), label=label + "setup"),
+            Dispatch("bin_scan", frozenset(), ((
+                frame, Bind("tile_count"), Bind("tile_offset"), Bind("tile_queue"), Bind("status"),
+                Bind("dispatch")),), (1, 1, 1), label=label + "bin_scan"),
+            Dispatch("bin_scatter", frozenset(), ((
+                frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_list"),
+                Bind("status")),), indirect=("dispatch", 0), label=label + "bin_scatter"),
+            Dispatch("raster_tile", defines, ((
+                frame, Bind("records"), Bind("tile_offset"), Bind("tile_count"), Bind("tile_queue"),
+                Bind("tile_list"), Bind("status")), (vis,)), indirect=("dispatch", 12),
+                label=label + "raster_tile"),
+        ]
+    return steps
+
+
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
-               vis64: bool, outputs: frozenset[str], gouraud: bool) -> list[Step]:
+               vis64: bool, outputs: frozenset[str], gouraud: bool,
+               shadows: list[ShadowMap]) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
-    ``gouraud``: some material uses Gouraud shading, so vertices are lit first."""
+    ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
+    ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics)."""
     steps: list[Step] = [Clear("vis"), Clear("status")]
+    if shadows:
+        steps.append(Clear("shadow_maps"))
     if num_vertices:
-        steps.append(Dispatch("transform", frozenset(), ((
-            Bind("frame"), Bind("positions"), Bind("normals"), Bind("vert_instance"),
-            Bind("instances"), Bind("world_pos"), Bind("world_normal"), Bind("clip")),),
-            linear_grid(num_vertices)))
+        steps.append(_transform(Bind("frame"), "clip", frozenset(), num_vertices))
+        for k, sm in enumerate(shadows):
+            frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
+            steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices))
+            target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
+            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ")
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
-            Bind("world_pos"), Bind("world_normal"), Bind("vertex_color")),), linear_grid(num_vertices)))
+            Bind("world_pos"), Bind("world_normal"), Bind("vertex_color"), *_shadow_binds(shadows)),),
+            linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
-    vis = (Bind("vis"),)
     for defines in phases:
-        for i, (_, count) in enumerate(chunks):
-            steps += [
-                Clear("status", 4 * STATUS_RECORDS, 4),
-                Clear("tile_count"),
-                Clear("tile_fill"),
-                Dispatch("setup", defines, ((
-                    Bind("frame"), Bind("chunk", i * CHUNK_STRIDE, 16), Bind("faces"),
-                    Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("clip"),
-                    Bind("records"), Bind("tile_count"), Bind("status")), vis),
-                    linear_grid(count)),
-                Dispatch("bin_scan", frozenset(), ((
-                    Bind("frame"), Bind("tile_count"), Bind("tile_offset"), Bind("tile_queue"),
-                    Bind("status"), Bind("dispatch")),), (1, 1, 1)),
-                Dispatch("bin_scatter", frozenset(), ((
-                    Bind("frame"), Bind("records"), Bind("tile_offset"), Bind("tile_fill"),
-                    Bind("tile_list"), Bind("status")),), indirect=("dispatch", 0)),
-                Dispatch("raster_tile", defines, ((
-                    Bind("frame"), Bind("records"), Bind("tile_offset"), Bind("tile_count"),
-                    Bind("tile_queue"), Bind("tile_list"), Bind("status")), vis),
-                    indirect=("dispatch", 12)),
-            ]
+        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "")
     shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
     steps.append(Dispatch("shade", shade_defines, ((
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
         Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
         Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"),
-        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS), Bind("clip")),),
+        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS), Bind("clip"),
+        *_shadow_binds(shadows)),),
         (-(-width // 8), -(-height // 8), 1)))
     return steps
+
+
+def _shadow_binds(shadows: list[ShadowMap]) -> tuple[Bind, Bind]:
+    if shadows:
+        return Bind("shadow_views"), Bind("shadow_maps")
+    return Bind("unused_read"), Bind("unused_read")

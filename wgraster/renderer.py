@@ -13,9 +13,10 @@ from . import packing as pk
 from .camera import Camera
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
-from .plan import Clear, Dispatch, Step, build_plan
+from .plan import Clear, Dispatch, ShadowMap, Step, build_plan
 from .scene import Material, Scene
 from .shaders import PipelineCache
+from .shadows import ShadowView, shadow_views
 
 OUTPUTS = ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id")
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
@@ -94,7 +95,7 @@ class Renderer:
 
     def _upload(self, name: str, data: np.ndarray, exact: bool = False) -> None:
         data = np.ascontiguousarray(data)
-        usage = _UNIFORM if name in ("frame", "chunk") else _STORAGE
+        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames") else _STORAGE
         b = self._buffer(name, data.nbytes, usage, exact=exact)
         if data.nbytes:
             self.device.queue.write_buffer(b, 0, data)
@@ -138,8 +139,9 @@ class Renderer:
         return offsets[:-1]
 
     def _upload_frame(self, scene: Scene, camera: Camera, tri_offsets: list[int],
-                      chunks: list[tuple[int, int]]) -> None:
-        """Per-frame data: camera and capacities, chunks, instances, materials, lights."""
+                      chunks: list[tuple[int, int]], views: list[ShadowView]) -> list[ShadowMap]:
+        """Per-frame data: camera and capacities, chunks, instances, materials, lights, shadow
+        views. Returns where each shadow map lives."""
         nodes = [(i, n) for i, n in enumerate(scene.nodes) if n.mesh is not None]
         materials: list[Material] = []
         mat_index: dict[int, int] = {}
@@ -153,19 +155,33 @@ class Renderer:
             if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:3, :3])) < 1e-300:
                 raise ValueError(f"node {n.name or '?'} has a non-finite or singular transform")
             models.append(m)
-        self._upload("frame", pk.pack_frame(camera, scene.lights, scene.background,
-                                            self.small_dim, self.record_capacity,
-                                            self.list_capacity))
+        def frame_words(cam: Camera) -> np.ndarray:
+            return pk.pack_frame(cam, scene.lights, scene.background, self.small_dim,
+                                 self.record_capacity, self.list_capacity)
+
+        self._upload("frame", frame_words(camera))
         self._upload("chunk", pk.pack_chunks(chunks))
         self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes]))
         self._upload("materials", pk.pack_materials(materials))
-        self._upload("lights", pk.pack_lights(scene.lights))
+        self._upload("lights", pk.pack_lights(scene.lights, views))
+        maps = []
+        offset = 0
+        for v in views:
+            maps.append(ShadowMap(v.camera.width, offset))
+            offset += v.camera.width ** 2
+        if views:
+            self._upload("shadow_frames", np.concatenate([frame_words(v.camera) for v in views]))
+            self._upload("shadow_views", pk.pack_shadow_views(views, [m.offset for m in maps]))
+            self._buffer("shadow_maps", 4 * offset, exact=True)
+            self._buffer("shadow_clip", 16 * self._num_vertices, exact=True)
+        return maps
 
-    def _frame_buffers(self, width: int, height: int, outputs: set[str]) -> None:
+    def _frame_buffers(self, width: int, height: int, outputs: set[str], views: list[ShadowView]) -> None:
         """Frame-sized buffers, the requested output buffers (others are released) and the
-        growable raster buffers."""
+        growable raster buffers (tile arrays sized for the largest view, shadow maps too)."""
         n = width * height
-        ntiles = -(-width // pk.TILE) * -(-height // pk.TILE)
+        ntiles = max([-(-width // pk.TILE) * -(-height // pk.TILE)] +
+                     [(v.camera.width // pk.TILE) ** 2 for v in views])
         self._buffer("vis", n * 8, exact=True)
         for name, bpp in set(_OUT_BUFFERS.values()):
             if name in outputs:
@@ -174,7 +190,7 @@ class Renderer:
                 self._buffers.pop(name).destroy()
                 self._bind_groups.clear()
         self._buffer("unused", 16)
-        self._buffer("unused_read", 16)
+        self._buffer("unused_read", 256)
         for name in ("tile_count", "tile_fill", "tile_offset", "tile_queue"):
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
@@ -249,7 +265,8 @@ class Renderer:
                 self._record(enc, step, None)
                 dev.queue.submit([enc.finish()])
                 dev.queue.read_buffer(self._buffers["unused"])
-                timings[step.name] = timings.get(step.name, 0.0) + (time.perf_counter() - t0) * 1e3
+                name = step.timing_name
+                timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
                 enc = dev.create_command_encoder()
                 continue
             self._record(enc, step, k if use_ts and isinstance(step, Dispatch) else None)
@@ -275,7 +292,7 @@ class Renderer:
         if use_ts:
             ts = data.pop("timestamps").view(np.uint64)[: 2 * k].astype(np.int64)
             for step, (a, b) in zip(dispatches, ts.reshape(-1, 2), strict=True):
-                timings[step.name] = timings.get(step.name, 0.0) + max(0, b - a) / 1e6
+                timings[step.timing_name] = timings.get(step.timing_name, 0.0) + max(0, b - a) / 1e6
         return data, timings
 
     # -- public ------------------------------------------------------------------------------
@@ -295,15 +312,16 @@ class Renderer:
         w, h = camera.width, camera.height
         tri_offsets = self._upload_geometry(scene)
         nt = self._num_triangles
+        views = shadow_views(scene) if nt else []
         out_buffers = list(dict.fromkeys(["out_color"] + [_OUT_BUFFERS[o][0] for o in outputs]))
         reads = [b for b in out_buffers if b != "out_color" or "color" in outputs] + ["status"]
         while True:
             chunks = [(s, min(self.chunk_triangles, nt - s)) for s in range(0, nt, self.chunk_triangles)]
-            self._frame_buffers(w, h, set(out_buffers))
-            self._upload_frame(scene, camera, tri_offsets, chunks)
+            self._frame_buffers(w, h, set(out_buffers), views)
+            maps = self._upload_frame(scene, camera, tri_offsets, chunks, views)
             gouraud = any(n.mesh is not None and n.material.shading == "gouraud" for n in scene.nodes)
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud)
+                               gouraud, maps)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:

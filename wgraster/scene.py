@@ -158,6 +158,38 @@ def _unit(v: ArrayLike, what: str) -> tuple[float, float, float]:
 
 
 @dataclass
+class Shadow:
+    """Shadow-map settings of a light. ``resolution``: texels per side of each map (a point
+    light has six); ``pcf``: percentage-closer filter width in texels (1 = hard shadows);
+    ``normal_offset`` and ``light_offset``: how far, in texels, a lookup is moved off the
+    surface along its normal and towards the light (against acne; small enough that contact
+    shadows stay attached)."""
+
+    resolution: int = 1024
+    pcf: int = 3
+    normal_offset: float = 1.5
+    light_offset: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (16 <= self.resolution <= 8192 and self.resolution % 16 == 0):
+            raise ValueError("shadow resolution must be a multiple of 16 in 16..8192")
+        if not (1 <= self.pcf <= 15):
+            raise ValueError("pcf kernel width must be in 1..15")
+        if not (np.isfinite(self.normal_offset) and np.isfinite(self.light_offset)):
+            raise ValueError("shadow offsets must be finite")
+
+
+def _shadow(value: bool | Shadow | None) -> Shadow | None:
+    if value is True:
+        return Shadow()
+    if value is False or value is None:
+        return None
+    if not isinstance(value, Shadow):
+        raise TypeError("shadow must be True, False or a wgraster.Shadow")
+    return value
+
+
+@dataclass
 class AmbientLight:
     """Constant light ``I_AL = color * intensity`` reaching every point."""
 
@@ -172,9 +204,11 @@ class DirectionalLight:
     direction: tuple[float, float, float] = (0.0, -1.0, 0.0)
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     intensity: float = 1.0
+    shadow: bool | Shadow = False
 
     def __post_init__(self) -> None:
         self.direction = _unit(self.direction, "direction")
+        self.shadow = _shadow(self.shadow)
 
 
 @dataclass
@@ -185,6 +219,10 @@ class PointLight:
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     intensity: float = 1.0
     falloff: bool = True
+    shadow: bool | Shadow = False
+
+    def __post_init__(self) -> None:
+        self.shadow = _shadow(self.shadow)
 
 
 @dataclass
@@ -201,9 +239,11 @@ class SpotLight:
     outer_angle: float = 30.0
     exponent: float = 0.0
     falloff: bool = True
+    shadow: bool | Shadow = False
 
     def __post_init__(self) -> None:
         self.direction = _unit(self.direction, "direction")
+        self.shadow = _shadow(self.shadow)
         if not (0 <= self.inner_angle <= self.outer_angle < 90):
             raise ValueError("need 0 <= inner_angle <= outer_angle < 90 degrees")
 

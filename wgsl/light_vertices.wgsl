@@ -1,10 +1,14 @@
 // light_vertices: Gouraud shading's per-vertex lighting (the notes: "compute RGB colour at
 // each vertex"), for vertices of Gouraud materials only. Double-sided materials also get the
 // colour of the back side (normal flipped), which shade uses on visible back faces.
-// Reads: frame, vert_instance, instances, materials, lights, world_pos, world_normal.
+// Shadows are looked up at the vertices too (lighting at vertices includes vis(i)).
+// Reads: frame, vert_instance, instances, materials, lights, world_pos, world_normal,
+//        shadow_views, shadow_maps.
 // Writes: vertex_color[2v] (front), vertex_color[2v + 1] (back), linear rgb.
 #import types
 #import dispatch
+#import fixed
+#import shadow
 #import lighting
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -15,6 +19,8 @@
 @group(0) @binding(5) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(6) var<storage, read> world_normal: array<vec4f>;
 @group(0) @binding(7) var<storage, read_write> vertex_color: array<vec4f>;
+@group(0) @binding(8) var<storage, read> shadow_views: array<ShadowView>;
+@group(0) @binding(9) var<storage, read> shadow_maps: array<u32>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -28,8 +34,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     }
     let p = world_pos[v].xyz;
     let n = world_normal[v].xyz;
-    vertex_color[2u * v] = vec4f(illuminate(m, p, n), 1.0);
+    vertex_color[2u * v] = vec4f(illuminate(m, p, n, p, n), 1.0);
     if (m.double_sided != 0u) {
-        vertex_color[2u * v + 1u] = vec4f(illuminate(m, p, -n), 1.0);
+        vertex_color[2u * v + 1u] = vec4f(illuminate(m, p, -n, p, -n), 1.0);
     }
 }

@@ -183,7 +183,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let t = chunk.start + i;
     let f = vec3u(faces[3u * t], faces[3u * t + 1u], faces[3u * t + 2u]);
     let inst = instances[vert_instance[f.x]];
+#ifdef DEPTH_ONLY
+    // Shadow maps draw both sides: the surface nearest the light, front or back, occludes.
+    let cull_back = false;
+#else
     let cull_back = materials[inst.material].cull_back != 0u;
+#endif
     let c0 = clip[f.x];
     let c1 = clip[f.y];
     let c2 = clip[f.z];

@@ -6,13 +6,15 @@
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
 // Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color.
+//        world_normal, vertex_color, clip, shadow_views, shadow_maps.
 // Writes: out_color (sRGB rgba8) always; with OUT_LINEAR out_linear (linear rgba f32),
 //         OUT_DEPTH out_depth (camera-space z, +inf background), OUT_NORMAL out_normal
 //         (world-space unit normal, 0 background), OUT_IDS out_ids (triangle id within its
 //         mesh, node index; -1 background). Unrequested outputs are bound but not written.
 #import types
 #import color
+#import fixed
+#import shadow
 #import lighting
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -31,6 +33,8 @@
 @group(0) @binding(13) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(14) var<storage, read_write> out_ids: array<vec2i>;
 @group(0) @binding(15) var<storage, read> clip: array<vec4f>;
+@group(0) @binding(16) var<storage, read> shadow_views: array<ShadowView>;
+@group(0) @binding(17) var<storage, read> shadow_maps: array<u32>;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
@@ -97,7 +101,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
                       b.z * world_normal[f.z].xyz) * sgn;
         at = pos;
     }
-    var radiance = illuminate(m, at, n);
+    var radiance = illuminate(m, at, n, pos, face_n);
     if (m.shading == SHADING_GOURAUD) {
         let side = select(0u, 1u, flip);
         radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +

@@ -1,7 +1,8 @@
 // The course notes' illumination model, per light i:
 //   I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i
-// with K_A = ka * color, K_D = kd * color, K_S = ks * specular. Needs `lights` and `frame`
-// declared by the including pass.
+// with K_A = ka * color, K_D = kd * color, K_S = ks * specular, and each light's term
+// scaled by its shadow-map visibility. Needs `lights`, `frame`, `shadow_views` and
+// `shadow_maps` declared by the including pass.
 
 // Light reaching point p from light l: unit direction towards the light and intensity.
 struct Incident {
@@ -38,8 +39,10 @@ fn view_dir(p: vec3f) -> vec3f {
     return -frame.forward.xyz;
 }
 
-// Linear radiance leaving point p with unit normal n towards the viewer.
-fn illuminate(m: Material, p: vec3f, n: vec3f) -> vec3f {
+// Linear radiance leaving point p with unit shading normal n towards the viewer. Shadows are
+// looked up at ps (the pixel's point; p itself except for flat shading's centroid) with
+// geometric normal ng, used to offset the lookup off the surface.
+fn illuminate(m: Material, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);
     var c = m.emission.rgb + m.ka * m.color.rgb * frame.ambient.rgb;
     for (var i = 0u; i < frame.num_lights; i++) {
@@ -50,7 +53,8 @@ fn illuminate(m: Material, p: vec3f, n: vec3f) -> vec3f {
         }
         let r = 2.0 * ndl * n - inc.dir;
         let spec = pow(max(dot(v, r), 0.0), m.shininess);
-        c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * inc.intensity;
+        let vis = shadow_visibility(lights[i], ps, ng, inc.dir);
+        c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * inc.intensity * vis;
     }
     return c;
 }

@@ -68,10 +68,21 @@ struct Light {
     direction: vec4f,       // unit direction the light travels (directional / spot)
     params: vec4f,          // x: cos(inner cone), y: cos(outer cone), z: spot exponent,
                             // w: 1 for 1/d^2 falloff
+    shadow: vec4u,          // x: first ShadowView, y: views (0 none, 1, or 6 for a point
+                            // light's cube), z: PCF kernel width in texels
+    shadow_bias: vec4f,     // x: normal offset, y: offset towards the light (both in texels)
     kind: u32,
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
+}
+
+// One shadow map: the light's camera and where its texels live in shadow_maps.
+struct ShadowView {
+    view_proj: mat4x4f,     // world -> the light's clip space
+    texel: vec4f,           // x: world size of a texel (orthographic) or per unit of clip w
+                            // (perspective); y: 1 perspective, 0 orthographic
+    map: vec4u,             // x: first texel in shadow_maps, y: resolution (square)
 }
 
 // A snapped triangle that is too large for the one-thread path; raster_tile reads it.

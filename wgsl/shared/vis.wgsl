@@ -2,11 +2,22 @@
 // stored inverted (~depth bits, ~id) so that a zero-filled buffer is "background" and
 // atomicMax keeps the nearest fragment, ties going to the lowest triangle id.
 //
+// DEPTH_ONLY (shadow maps): 32-bit atomicMax of ~depth only.
 // VIS64: one 64-bit atomicMax of (~depth << 32 | ~id).
 // otherwise: two 32-bit words per pixel, [2p] = ~id, [2p + 1] = ~depth, written in two
 // phases over the whole frame: PHASE_DEPTH keeps the nearest depth, then PHASE_ID keeps
 // the lowest id among fragments at exactly that depth. Same bytes as VIS64.
 
+#ifdef DEPTH_ONLY
+// Shadow maps: one 32-bit ~depth per texel, no ids.
+@group(1) @binding(0) var<storage, read_write> vis: array<atomic<u32>>;
+
+fn vis_write(p: u32, dkey: u32, ikey: u32) {
+    if (dkey > atomicLoad(&vis[p])) {
+        atomicMax(&vis[p], dkey);
+    }
+}
+#else
 #ifdef VIS64
 @group(1) @binding(0) var<storage, read_write> vis: array<atomic<u64>>;
 
@@ -30,4 +41,5 @@ fn vis_write(p: u32, dkey: u32, ikey: u32) {
     }
 #endif
 }
+#endif
 #endif
