@@ -4,11 +4,11 @@ from .camera import Camera
 from .device import DeviceInfo, NoAdapterError
 from .frame import CONVENTIONS, Frame
 from .renderer import OUTPUTS, Renderer
-from .scene import AmbientLight, DirectionalLight, Material, Mesh, Node, PointLight, Scene, Shadow, SpotLight
+from .scene import AmbientLight, AreaLight, DirectionalLight, Material, Mesh, Node, PointLight, Scene, Shadow, SpotLight
 from .transforms import rotate, rotate_x, rotate_y, rotate_z, scale, translate
 
 __all__ = [
-    "CONVENTIONS", "OUTPUTS", "AmbientLight", "Camera", "DeviceInfo", "DirectionalLight", "Frame",
+    "CONVENTIONS", "OUTPUTS", "AmbientLight", "AreaLight", "Camera", "DeviceInfo", "DirectionalLight", "Frame",
     "Material", "Mesh", "NoAdapterError", "Node", "PointLight", "Renderer", "Scene", "Shadow", "SpotLight",
     "rotate", "rotate_x", "rotate_y", "rotate_z", "scale", "translate",
 ]

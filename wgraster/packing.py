@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
-from .scene import SHADING_MODES, AmbientLight, DirectionalLight, Light, Material, PointLight, SpotLight
+from .scene import SHADING_MODES, AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
 from .shadows import ShadowView
 
 FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
 CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
 INSTANCE_WORDS = 36
 MATERIAL_WORDS = 20
-LIGHT_WORDS = 28
+LIGHT_WORDS = 32
 SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 STATUS_WORDS = 8
@@ -108,23 +108,31 @@ def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:
         f[i, 0:3] = np.asarray(light.color, dtype=np.float64) * light.intensity
         mine = [k for k, v in enumerate(views) if v.light == i]
         if mine:
-            w[i, 16:19] = mine[0], len(mine), light.shadow.pcf
-            f[i, 20:22] = light.shadow.normal_offset, light.shadow.light_offset
+            w[i, 20:23] = mine[0], len(mine), light.shadow.pcf
+            f[i, 24:26] = light.shadow.normal_offset, light.shadow.light_offset
         if isinstance(light, DirectionalLight):
             f[i, 8:11] = light.direction
-            w[i, 24] = 0
-        else:
-            f[i, 4:7] = light.position
-            f[i, 15] = 1.0 if light.falloff else 0.0
+            w[i, 28] = 0
+            continue
+        f[i, 4:7] = light.position
+        if isinstance(light, AreaLight):
+            f[i, 8:11] = light.direction
+            half = np.asarray(light.size) / 2 if light.shape == "rect" else (light.size / 2,) * 2
+            f[i, 12:16] = half[0], half[1], 0.0 if light.shape == "rect" else 1.0, light.samples
+            f[i, 16:19] = light.tangent
+            f[i, 19] = light.area
+            w[i, 28] = 3
+            continue
+        f[i, 15] = 1.0 if light.falloff else 0.0
         if isinstance(light, PointLight):
-            w[i, 24] = 1
+            w[i, 28] = 1
         elif isinstance(light, SpotLight):
             f[i, 8:11] = light.direction
             f[i, 12] = np.cos(np.radians(light.inner_angle))
             f[i, 13] = np.cos(np.radians(light.outer_angle))
             f[i, 14] = light.exponent
-            w[i, 24] = 2
-    if not np.all(np.isfinite(f)):
+            w[i, 28] = 2
+    if not np.all(np.isfinite(f[:, :20])):
         raise ValueError("light parameters must be finite")
     return w.ravel()
 
@@ -135,6 +143,6 @@ def pack_shadow_views(views: list[ShadowView], offsets: list[int]) -> np.ndarray
     f = w.view(np.float32)
     for i, (v, off) in enumerate(zip(views, offsets, strict=True)):
         f[i, 0:16] = mat_cols(v.camera.projection_matrix @ v.camera.view_matrix)
-        f[i, 16:18] = v.texel, 0.0 if v.camera.orthographic else 1.0
+        f[i, 16:20] = v.texel, 0.0 if v.camera.orthographic else 1.0, v.camera.near, v.camera.far
         w[i, 20:22] = off, v.camera.width
     return w.ravel()

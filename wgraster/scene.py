@@ -248,8 +248,50 @@ class SpotLight:
             raise ValueError("need 0 <= inner_angle <= outer_angle < 90 degrees")
 
 
-Light = AmbientLight | DirectionalLight | PointLight | SpotLight
-LIGHT_TYPES = (AmbientLight, DirectionalLight, PointLight, SpotLight)
+@dataclass
+class AreaLight:
+    """A one-sided emitting rectangle or disc centred at ``position`` and facing
+    ``direction``, with radiance ``color * intensity``: the notes' area light, "capable of
+    generating soft shadows". ``size`` is the disc's diameter, or the rectangle's
+    (width, height) with width along ``tangent`` (any vector not parallel to ``direction``).
+    Shading samples the emitter on a stratified ``samples`` x ``samples`` grid; with
+    ``shadow`` its shadow map (from the centre) is filtered by percentage-closer soft shadows,
+    so the penumbra widens with the occluder-receiver distance."""
+
+    position: tuple[float, float, float] = (0.0, 5.0, 0.0)
+    direction: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    shape: Literal["rect", "disc"] = "rect"
+    size: float | tuple[float, float] = 1.0
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    samples: int = 8
+    tangent: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    shadow: bool | Shadow = False
+
+    def __post_init__(self) -> None:
+        self.direction = _unit(self.direction, "direction")
+        if self.shape not in ("rect", "disc"):
+            raise ValueError("shape must be 'rect' or 'disc'")
+        size = np.broadcast_to(np.asarray(self.size, dtype=np.float64), (2,))
+        if not np.all(np.isfinite(size) & (size > 0)):
+            raise ValueError("area light size must be positive")
+        self.size = tuple(size) if self.shape == "rect" else float(size[0])
+        t = np.asarray(self.tangent, dtype=np.float64)
+        t = t - np.dot(t, self.direction) * np.asarray(self.direction)
+        if np.linalg.norm(t) < 1e-9:
+            raise ValueError("tangent must not be parallel to direction")
+        self.tangent = _unit(t, "tangent")
+        if not 1 <= self.samples <= 32:
+            raise ValueError("samples (per side) must be in 1..32")
+        self.shadow = _shadow(self.shadow)
+
+    @property
+    def area(self) -> float:
+        return float(np.prod(self.size)) if self.shape == "rect" else float(np.pi * self.size ** 2 / 4)
+
+
+Light = AmbientLight | DirectionalLight | PointLight | SpotLight | AreaLight
+LIGHT_TYPES = (AmbientLight, DirectionalLight, PointLight, SpotLight, AreaLight)
 
 
 @dataclass(eq=False)

@@ -5,6 +5,9 @@
   the camera sees, and the map does not change (or shimmer) when only the camera moves.
 - spot: a perspective camera along the spot axis whose field of view covers the outer cone.
 - point: six 90-degree perspective cameras (a cube), faces +x, -x, +y, -y, +z, -z.
+- area: one perspective camera at the emitter's centre along its normal, 120-degree field of
+  view (it emits into a hemisphere; beyond 60 degrees off its axis receivers get little light
+  and are treated as unshadowed), filtered by PCSS in the shader.
 Near and far planes bracket the scene's bounds as seen from the light.
 """
 
@@ -15,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import Camera, look_at_matrix, orthographic_matrix, perspective_matrix
-from .scene import DirectionalLight, Light, PointLight, Scene, SpotLight
+from .scene import AreaLight, DirectionalLight, Light, PointLight, Scene, SpotLight
 
 CUBE_FACES = (((1, 0, 0), (0, -1, 0)), ((-1, 0, 0), (0, -1, 0)), ((0, 1, 0), (0, 0, 1)),
               ((0, -1, 0), (0, 0, -1)), ((0, 0, 1), (0, -1, 0)), ((0, 0, -1), (0, -1, 0)))
@@ -66,9 +69,9 @@ def shadow_views(scene: Scene) -> list[ShadowView]:
             continue
         eye = np.asarray(light.position, dtype=np.float64)
         near, far = _range_from(eye, lo, hi)
-        if isinstance(light, SpotLight):
+        if isinstance(light, SpotLight | AreaLight):
             d = np.asarray(light.direction)
-            fov = min(2 * light.outer_angle + 4.0, 170.0)
+            fov = min(2 * light.outer_angle + 4.0, 170.0) if isinstance(light, SpotLight) else 120.0
             cam = Camera(look_at_matrix(eye, eye + d, _up_for(d)), perspective_matrix(fov, 1.0, near, far),
                          res, res, near, far)
             views.append(ShadowView(cam, 2 * np.tan(np.radians(fov) / 2) / res, i))

@@ -39,6 +39,56 @@ fn view_dir(p: vec3f) -> vec3f {
     return -frame.forward.xyz;
 }
 
+// Point s of area light l for stratified sample (i, j) of its n x n grid: a rectangle, or a
+// disc through Shirley's concentric (area-preserving) map of the square.
+fn area_sample(l: Light, i: u32, j: u32) -> vec3f {
+    let n = f32(l.params.w);
+    let u = vec2f((f32(i) + 0.5) / n, (f32(j) + 0.5) / n) * 2.0 - 1.0;
+    var o: vec2f;
+    if (l.params.z < 0.5) {
+        o = u * l.params.xy;
+    } else {
+        var r: f32;
+        var phi: f32;
+        if (abs(u.x) > abs(u.y)) {
+            r = u.x;
+            phi = 0.7853981633974483 * (u.y / u.x);
+        } else {
+            r = u.y;
+            phi = 1.5707963267948966 - 0.7853981633974483 * (u.x / u.y);
+        }
+        o = r * l.params.x * vec2f(cos(phi), sin(phi));
+    }
+    let t = l.axis.xyz;
+    let b = cross(l.direction.xyz, t);
+    return l.position.xyz + o.x * t + o.y * b;
+}
+
+// Diffuse + specular light from an area light, the light sampled as n^2 points: each is a
+// point light of intensity L cos(theta_emitter) (A / n^2) / d^2 (the integral of radiance L
+// over the emitter, by the midpoint rule on a stratified grid).
+fn area_light(m: Material, l: Light, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
+    let count = u32(l.params.w);
+    let weight = l.axis.w / f32(count * count);
+    var c = vec3f(0.0);
+    for (var j = 0u; j < count; j++) {
+        for (var i = 0u; i < count; i++) {
+            let d = area_sample(l, i, j) - p;
+            let dist2 = max(dot(d, d), 1e-20);
+            let dir = d * inverseSqrt(dist2);
+            let emit = dot(-dir, l.direction.xyz);
+            let ndl = dot(n, dir);
+            if (emit <= 0.0 || ndl <= 0.0) {
+                continue;
+            }
+            let r = 2.0 * ndl * n - dir;
+            let spec = pow(max(dot(v, r), 0.0), m.shininess);
+            c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * (emit * weight / dist2);
+        }
+    }
+    return c * l.color.rgb;
+}
+
 // Linear radiance leaving point p with unit shading normal n towards the viewer. Shadows are
 // looked up at ps (the pixel's point; p itself except for flat shading's centroid) with
 // geometric normal ng, used to offset the lookup off the surface.
@@ -46,6 +96,11 @@ fn illuminate(m: Material, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);
     var c = m.emission.rgb + m.ka * m.color.rgb * frame.ambient.rgb;
     for (var i = 0u; i < frame.num_lights; i++) {
+        if (lights[i].kind == LIGHT_AREA) {
+            let to_light = normalize(lights[i].position.xyz - ps);
+            c += area_light(m, lights[i], p, n, v) * shadow_visibility(lights[i], ps, ng, to_light);
+            continue;
+        }
         let inc = incident(lights[i], p);
         let ndl = dot(n, inc.dir);
         if (ndl <= 0.0) {

@@ -4,6 +4,57 @@
 // PCF averages the comparison over a kernel of texels. Needs `shadow_views` and
 // `shadow_maps` declared by the including pass.
 
+fn stored_key(v: ShadowView, x: i32, y: i32) -> u32 {
+    let r = i32(v.map.y);
+    return shadow_maps[v.map.x + u32(clamp(y, 0, r - 1) * r + clamp(x, 0, r - 1))];
+}
+
+// Distance along the light's axis of a perspective shadow-map depth.
+fn linear_depth(v: ShadowView, z: f32) -> f32 {
+    return v.texel.z * v.texel.w / (v.texel.w - z * (v.texel.w - v.texel.z));
+}
+
+const SOFT_TAPS: i32 = 7;        // blocker search and filter use SOFT_TAPS^2 taps each
+const SOFT_MAX_TEXELS: f32 = 64.0;
+
+// Percentage-closer soft shadows for an area light of radius R (its half diagonal) whose map
+// is rendered from its centre: the average blocker distance d_b among the texels that can
+// hide the light from the receiver (at distance d_r) sets the penumbra half-width
+// R (d_r - d_b) / d_b on the receiver, i.e. R (d_r - d_b) / (d_b d_r texel) texels, over
+// which the depth comparisons are averaged.
+fn soft_shadow(l: Light, v: ShadowView, st: vec2f, z: f32, d_r: f32) -> f32 {
+    let radius = length(l.params.xy) * select(1.0, 0.70710678, l.params.z > 0.5);
+    let key = depth_key(max(z, 0.0));
+    let search = min(radius / (d_r * v.texel.x), SOFT_MAX_TEXELS);
+    var blockers = 0.0;
+    var sum = 0.0;
+    for (var j = 0; j < SOFT_TAPS; j++) {
+        for (var i = 0; i < SOFT_TAPS; i++) {
+            let o = (vec2f(f32(i), f32(j)) + 0.5) / f32(SOFT_TAPS) * 2.0 - 1.0;
+            let t = st + o * search;
+            let k = stored_key(v, i32(floor(t.x)), i32(floor(t.y)));
+            if (k > key) {
+                blockers += 1.0;
+                sum += linear_depth(v, bitcast<f32>(~k));
+            }
+        }
+    }
+    if (blockers == 0.0) {
+        return 1.0;
+    }
+    let d_b = sum / blockers;
+    let width = clamp(radius * (d_r - d_b) / (d_b * d_r * v.texel.x), 0.5, SOFT_MAX_TEXELS);
+    var lit = 0.0;
+    for (var j = 0; j < SOFT_TAPS; j++) {
+        for (var i = 0; i < SOFT_TAPS; i++) {
+            let o = (vec2f(f32(i), f32(j)) + 0.5) / f32(SOFT_TAPS) * 2.0 - 1.0;
+            let t = st + o * width;
+            lit += select(0.0, 1.0, key >= stored_key(v, i32(floor(t.x)), i32(floor(t.y))));
+        }
+    }
+    return lit / f32(SOFT_TAPS * SOFT_TAPS);
+}
+
 // Fraction of light l that reaches point p with geometric normal ng (0 = fully shadowed).
 fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     if (l.shadow.y == 0u) {
@@ -38,17 +89,17 @@ fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     let res = f32(v.map.y);
     let sx = i32(floor((ndc.x * 0.5 + 0.5) * res));
     let sy = i32(floor((0.5 - ndc.y * 0.5) * res));
+    if (l.kind == LIGHT_AREA) {
+        return soft_shadow(l, v, vec2f((ndc.x * 0.5 + 0.5) * res, (0.5 - ndc.y * 0.5) * res), ndc.z, cq.w);
+    }
     let kernel = i32(max(l.shadow.z, 1u));
     let half = (kernel - 1) / 2;
     let key = depth_key(max(ndc.z, 0.0));
     var lit = 0.0;
-    let r = i32(v.map.y);
     for (var dy = -half; dy <= kernel - 1 - half; dy++) {
         for (var dx = -half; dx <= kernel - 1 - half; dx++) {
-            let x = clamp(sx + dx, 0, r - 1);
-            let y = clamp(sy + dy, 0, r - 1);
             // stored is ~depth (0 = nothing): lit when our ~depth is at least the stored one
-            lit += select(0.0, 1.0, key >= shadow_maps[v.map.x + u32(y * r + x)]);
+            lit += select(0.0, 1.0, key >= stored_key(v, sx + dx, sy + dy));
         }
     }
     return lit / f32(kernel * kernel);

@@ -61,13 +61,17 @@ struct Material {
 const LIGHT_DIRECTIONAL: u32 = 0u;
 const LIGHT_POINT: u32 = 1u;
 const LIGHT_SPOT: u32 = 2u;
+const LIGHT_AREA: u32 = 3u;
 
 struct Light {
     color: vec4f,           // rgb: colour * intensity (linear)
     position: vec4f,        // point / spot
     direction: vec4f,       // unit direction the light travels (directional / spot)
-    params: vec4f,          // x: cos(inner cone), y: cos(outer cone), z: spot exponent,
-                            // w: 1 for 1/d^2 falloff
+    params: vec4f,          // spot: x: cos(inner cone), y: cos(outer cone), z: exponent;
+                            // point / spot: w: 1 for 1/d^2 falloff;
+                            // area: x, y: half extents (rect) or radius (disc, x),
+                            //       z: 0 rect / 1 disc, w: samples per side
+    axis: vec4f,            // area: xyz: unit tangent (the rect's width axis), w: area
     shadow: vec4u,          // x: first ShadowView, y: views (0 none, 1, or 6 for a point
                             // light's cube), z: PCF kernel width in texels
     shadow_bias: vec4f,     // x: normal offset, y: offset towards the light (both in texels)
@@ -81,7 +85,7 @@ struct Light {
 struct ShadowView {
     view_proj: mat4x4f,     // world -> the light's clip space
     texel: vec4f,           // x: world size of a texel (orthographic) or per unit of clip w
-                            // (perspective); y: 1 perspective, 0 orthographic
+                            // (perspective); y: 1 perspective, 0 orthographic; z, w: near, far
     map: vec4u,             // x: first texel in shadow_maps, y: resolution (square)
 }
 
