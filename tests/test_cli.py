@@ -48,6 +48,18 @@ def test_lights_and_camera_flags(tmp_path):
     assert out.exists()
 
 
+def test_shadows_flag_darkens_the_floor_behind_the_spheres(tmp_path):
+    plain, shadowed = tmp_path / "a.png", tmp_path / "b.png"
+    assert main(["render", "-o", str(plain), "--size", "160x96"]) == 0
+    assert main(["render", "-o", str(shadowed), "--size", "160x96", "--shadows", "512", "--pcf", "1"]) == 0
+    a = iio.imread(plain).astype(int)
+    b = iio.imread(shadowed).astype(int)
+    assert a.shape == b.shape and (b.sum(-1) < a.sum(-1) - 30).sum() > 100
+    area = tmp_path / "c.png"
+    assert main(["render", "-o", str(area), "--size", "96x64", "--shadows", "256",
+                 "--light", "area:0,4,2:0,-1,0:1:4", "--light", "ambient:0.1"]) == 0
+
+
 def test_info(capsys):
     assert main(["info"]) == 0
     text = capsys.readouterr().out
@@ -70,6 +82,8 @@ def test_unreadable_file_message(tmp_path, capsys):
     (["--size", "0x10"], "image size"),
     (["--size", "big"], "size must look like"),
     (["--light", "laser:1"], "bad light"),
+    (["--light", "area:0,1,0:0,-1,0:-2"], "bad light"),
+    (["--shadows", "100"], "shadow resolution"),
     (["--outputs", "color,albedo"], "unknown output"),
 ])
 def test_bad_arguments(tmp_path, capsys, args, message):

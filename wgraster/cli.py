@@ -10,7 +10,18 @@ import numpy as np
 
 from .camera import Camera
 from .device import INSTALL_HINT, NoAdapterError
-from .scene import SHADING_MODES, AmbientLight, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
+from .scene import (
+    SHADING_MODES,
+    AmbientLight,
+    AreaLight,
+    DirectionalLight,
+    Material,
+    Mesh,
+    PointLight,
+    Scene,
+    Shadow,
+    SpotLight,
+)
 
 OUTPUT_CHOICES = {"color": ("color",), "depth": ("depth",), "normal": ("normal",),
                   "ids": ("triangle_id", "instance_id"), "linear": ("color_linear",)}
@@ -35,7 +46,8 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def parse_light(spec: str):
-    """``dir:DX,DY,DZ[:I]``, ``point:X,Y,Z[:I]``, ``spot:X,Y,Z:DX,DY,DZ[:I]``, ``ambient:I``."""
+    """``dir:DX,DY,DZ[:I]``, ``point:X,Y,Z[:I]``, ``spot:X,Y,Z:DX,DY,DZ[:I]``,
+    ``area:X,Y,Z:DX,DY,DZ:SIZE[:I]`` (a square of side SIZE), ``ambient:I``."""
     kind, _, rest = spec.partition(":")
     parts = rest.split(":") if rest else []
     try:
@@ -51,10 +63,15 @@ def parse_light(spec: str):
             return SpotLight(position=_floats(parts[0], 3, "position"),
                              direction=_floats(parts[1], 3, "direction"),
                              intensity=float(parts[2]) if len(parts) == 3 else 10.0)
+        if kind == "area" and len(parts) in (3, 4):
+            return AreaLight(position=_floats(parts[0], 3, "position"),
+                             direction=_floats(parts[1], 3, "direction"), size=float(parts[2]),
+                             intensity=float(parts[3]) if len(parts) == 4 else 5.0)
     except (ValueError, argparse.ArgumentTypeError) as exc:
         raise argparse.ArgumentTypeError(f"bad light {spec!r}: {exc}") from None
     raise argparse.ArgumentTypeError(
-        f"bad light {spec!r}; use dir:DX,DY,DZ[:I], point:X,Y,Z[:I], spot:X,Y,Z:DX,DY,DZ[:I] or ambient:I")
+        f"bad light {spec!r}; use dir:DX,DY,DZ[:I], point:X,Y,Z[:I], spot:X,Y,Z:DX,DY,DZ[:I], "
+        "area:X,Y,Z:DX,DY,DZ:SIZE[:I] or ambient:I")
 
 
 def _outputs(text: str) -> tuple[str, ...]:
@@ -78,8 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--up", type=lambda s: _floats(s, 3, "up"), default=(0.0, 1.0, 0.0))
     r.add_argument("--fov", type=float, default=45.0, help="vertical field of view, degrees")
     r.add_argument("--light", type=parse_light, action="append", default=[],
-                   help="dir:DX,DY,DZ[:I] | point:X,Y,Z[:I] | spot:X,Y,Z:DX,DY,DZ[:I] | ambient:I "
-                        "(repeatable; replaces the default lights)")
+                   help="dir:DX,DY,DZ[:I] | point:X,Y,Z[:I] | spot:X,Y,Z:DX,DY,DZ[:I] | "
+                        "area:X,Y,Z:DX,DY,DZ:SIZE[:I] | ambient:I (repeatable; replaces the default lights)")
+    r.add_argument("--shadows", nargs="?", const=1024, type=int, metavar="RES",
+                   help="shadow maps for every light (RES texels per side, default 1024)")
+    r.add_argument("--pcf", type=int, default=3, help="shadow filter width in texels (1 = hard)")
     r.add_argument("--shading", choices=SHADING_MODES, help="shading mode of the mesh (or all demo objects)")
     r.add_argument("--color", type=lambda s: _floats(s, 3, "color"), default=(0.8, 0.8, 0.8),
                    help="linear RGB base colour of the mesh")
@@ -137,6 +157,10 @@ def cmd_render(args) -> int:
             scene.background = args.background
     for light in args.light:
         scene.add(light)
+    if args.shadows:
+        for light in scene.lights:
+            if hasattr(light, "shadow"):
+                light.shadow = Shadow(resolution=args.shadows, pcf=args.pcf)
     with Renderer(args.device) as r:
         frame = r.render(scene, cam, outputs=args.outputs)
     frame.save(args.output)
@@ -181,6 +205,6 @@ def main(argv: list[str] | None = None) -> int:
         if INSTALL_HINT not in str(exc):
             print(INSTALL_HINT, file=sys.stderr)
         return 3
-    except (ValueError, FileNotFoundError, OSError) as exc:
+    except (ValueError, TypeError, FileNotFoundError, OSError) as exc:
         print(f"wgraster: error: {exc}", file=sys.stderr)
         return 2
