@@ -162,7 +162,7 @@ def cmd_render(args) -> int:
             if hasattr(light, "shadow"):
                 light.shadow = Shadow(resolution=args.shadows, pcf=args.pcf)
     with Renderer(args.device) as r:
-        frame = r.render(scene, cam, outputs=args.outputs)
+        frame = r.render(scene, cam, outputs=args.outputs, profile=args.profile)
     frame.save(args.output)
     print(f"wrote {args.output} ({cam.width}x{cam.height}, {frame.meta['device']})")
     if len(args.outputs) > 1:

@@ -82,7 +82,11 @@ fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     if (cq.w <= 0.0) {
         return 1.0;
     }
-    let ndc = cq.xyz / cq.w;
+    var ndc = cq.xyz / cq.w;
+    if (l.shadow.y == 6u) {
+        // the offset point may step just across the cube face's edge: stay on the face
+        ndc = vec3f(clamp(ndc.xy, vec2f(-1.0), vec2f(1.0)), ndc.z);
+    }
     if (any(abs(ndc.xy) > vec2f(1.0)) || ndc.z > 1.0) {
         return 1.0;   // outside the light's view: nothing there casts a shadow
     }
