@@ -11,7 +11,8 @@ from .shadows import ShadowView
 FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
 CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
 INSTANCE_WORDS = 36
-MATERIAL_WORDS = 20
+MATERIAL_WORDS = 32
+TEXTURE_WORDS = 8
 LIGHT_WORDS = 32
 SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
@@ -84,9 +85,15 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
     return w.ravel()
 
 
-def pack_materials(materials: list[Material]) -> np.ndarray:
+def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> np.ndarray:
+    """struct Material per material; ``texture_index`` maps id(Texture) to its slot."""
     w = np.zeros((max(len(materials), 1), MATERIAL_WORDS), dtype=np.uint32)
     f = w.view(np.float32)
+    i32 = w.view(np.int32)
+
+    def slot(t) -> int:
+        return -1 if t is None else texture_index[id(t)]
+
     for i, m in enumerate(materials):
         f[i, 0:3] = m.color
         f[i, 4:7] = m.specular
@@ -95,7 +102,28 @@ def pack_materials(materials: list[Material]) -> np.ndarray:
         w[i, 16] = SHADING_MODES.index(m.shading)
         w[i, 17] = 0 if m.double_sided else 1
         w[i, 18] = 1 if m.double_sided else 0
+        i32[i, 20:25] = (slot(m.texture), slot(m.specular_map), slot(m.bump_map), slot(m.normal_map),
+                         slot(m.displacement_map))
+        w[i, 25:28] = m.relief_linear_steps, m.relief_binary_steps, 1 if m.relief_shadow_steps else 0
+        f[i, 28:31] = m.bump_strength, m.displacement_scale, m.relief_shadow_steps
     return w.ravel()
+
+
+def pack_textures(textures: list) -> tuple[np.ndarray, np.ndarray]:
+    """struct TextureInfo per texture and all their texels (level 0 first, then the mips)."""
+    from .texture import FILTERS, WRAPS
+
+    info = np.zeros((max(len(textures), 1), TEXTURE_WORDS), dtype=np.uint32)
+    chunks = [np.zeros((1, 4), np.float32)]
+    offset = 1
+    for i, t in enumerate(textures):
+        width, height = t.size
+        info[i, 0] = offset
+        info[i, 2:7] = width, height, WRAPS.index(t.wrap), FILTERS.index(t.filter), len(t.levels)
+        for level in t.levels:
+            chunks.append(level.reshape(-1, 4))
+            offset += len(chunks[-1])
+    return info.ravel(), np.concatenate(chunks)
 
 
 def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:

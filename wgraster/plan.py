@@ -115,11 +115,14 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
-               shadows: list[ShadowMap]) -> list[Step]:
+               shadows: list[ShadowMap], features: frozenset[str]) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
-    ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics)."""
+    ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics).
+    ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``DETAIL``); shading
+    passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only."""
+    lighting = features | ({"SHADOWS"} if shadows else set())
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
         steps.append(Clear("shadow_maps"))
@@ -131,20 +134,21 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
             steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ")
     if num_vertices and gouraud:
-        steps.append(Dispatch("light_vertices", frozenset(), ((
+        steps.append(Dispatch("light_vertices", frozenset(lighting), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
-            Bind("world_pos"), Bind("world_normal"), Bind("vertex_color"), *_shadow_binds(shadows)),),
+            Bind("world_pos"), Bind("world_normal"), Bind("vertex_color"), *_shadow_binds(shadows),
+            Bind("textures"), Bind("texels")),),
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
         steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "")
-    shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
+    shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs) | lighting
     steps.append(Dispatch("shade", shade_defines, ((
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
         Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
         Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"),
         *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS), Bind("clip"),
-        *_shadow_binds(shadows)),),
+        *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels")),),
         (-(-width // 8), -(-height // 8), 1)))
     return steps
 

@@ -14,7 +14,7 @@ from .camera import Camera
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
 from .plan import Clear, Dispatch, ShadowMap, Step, build_plan
-from .scene import Material, Scene
+from .scene import AreaLight, Material, Scene
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
 
@@ -57,6 +57,7 @@ class Renderer:
         self._buffers: dict[str, wgpu.GPUBuffer] = {}
         self._bind_groups: dict = {}
         self._geometry_key: tuple | None = None
+        self._texture_key: tuple | None = None
         self._num_vertices = 0
         self._num_triangles = 0
         self._query_set = None
@@ -75,6 +76,7 @@ class Renderer:
         self._buffers.clear()
         self._bind_groups.clear()
         self._geometry_key = None
+        self._texture_key = None
 
     @property
     def gpu_bytes(self) -> int:
@@ -118,6 +120,7 @@ class Renderer:
         nrm = np.zeros((nv, 4), np.float32)
         faces = np.zeros((nt, 3), np.uint32)
         vinst = np.zeros(nv, np.uint32)
+        uvs = np.zeros((nv, 2), np.float32)
         v = 0
         for i, n in enumerate(nodes):
             m = n.mesh
@@ -126,9 +129,11 @@ class Renderer:
             nrm[v:v + k, :3] = m.normals
             faces[offsets[i]:offsets[i + 1]] = m.faces + v
             vinst[v:v + k] = i
+            if m.uvs is not None:
+                uvs[v:v + k] = m.uvs
             v += k
         for name, data in (("positions", pos), ("normals", nrm), ("faces", faces),
-                           ("vert_instance", vinst)):
+                           ("vert_instance", vinst), ("uvs", uvs)):
             self._upload(name, data, exact=True)
         for name in ("world_pos", "world_normal", "clip"):
             self._buffer(name, nv * 16, exact=True)
@@ -162,7 +167,18 @@ class Renderer:
         self._upload("frame", frame_words(camera))
         self._upload("chunk", pk.pack_chunks(chunks))
         self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes]))
-        self._upload("materials", pk.pack_materials(materials))
+        textures = list({id(t): t for m in materials for t in (
+            m.texture, m.specular_map, m.bump_map, m.normal_map, m.displacement_map) if t is not None}.values())
+        key = tuple(t.version for t in textures)
+        if key != self._texture_key:
+            info, texels = pk.pack_textures(textures)
+            if texels.nbytes > self.max_binding:
+                raise ValueError(f"textures need {texels.nbytes >> 20} MiB; this adapter binds at most "
+                                 f"{self.max_binding >> 20} MiB")
+            self._upload("textures", info, exact=True)
+            self._upload("texels", texels, exact=True)
+            self._texture_key = key
+        self._upload("materials", pk.pack_materials(materials, {id(t): i for i, t in enumerate(textures)}))
         self._upload("lights", pk.pack_lights(scene.lights, views))
         maps = []
         offset = 0
@@ -198,7 +214,7 @@ class Renderer:
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
-                     "world_normal", "clip", "vertex_color"):
+                     "world_normal", "clip", "vertex_color", "uvs", "textures", "texels"):
             self._buffer(name, 16)
 
     # -- execution ---------------------------------------------------------------------------
@@ -319,9 +335,14 @@ class Renderer:
             chunks = [(s, min(self.chunk_triangles, nt - s)) for s in range(0, nt, self.chunk_triangles)]
             self._frame_buffers(w, h, set(out_buffers), views)
             maps = self._upload_frame(scene, camera, tri_offsets, chunks, views)
-            gouraud = any(n.mesh is not None and n.material.shading == "gouraud" for n in scene.nodes)
+            mats = [n.material for n in scene.nodes if n.mesh is not None]
+            gouraud = any(m.shading == "gouraud" for m in mats)
+            features = frozenset(
+                ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in scene.lights) else set()) |
+                ({"DETAIL"} if any(m.texture or m.specular_map or m.bump_map or m.normal_map or m.displacement_map
+                                   for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud, maps)
+                               gouraud, maps, features)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:

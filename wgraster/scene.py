@@ -10,6 +10,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .texture import Texture
+
 _versions = itertools.count(1)
 
 
@@ -126,6 +128,15 @@ class Material:
     ``K_D = kd * color``, ``K_S = ks * specular``, ``n = shininess``, ``I_E = emission``.
 
     ``double_sided=False`` culls back faces; ``True`` draws and lights them from their own side.
+
+    Surface detail (needs the mesh's uvs; used by flat and Phong shading): ``texture``
+    scales the diffuse colour (classical texturing, sRGB texture); ``specular_map`` scales
+    ``ks`` by its red channel; ``bump_map`` perturbs the normal by Blinn's formula with height
+    ``bump_strength * red`` (world units); ``normal_map`` is a tangent-space normal map;
+    ``displacement_map`` with ``displacement_mode="relief"`` ray-marches the height field
+    (``1 - red`` is the depth below the surface, ``displacement_scale`` world units at depth 1)
+    with ``relief_linear_steps`` of linear search then ``relief_binary_steps`` of binary
+    search, and darkens where the relief blocks a light (``relief_shadow_steps``, 0 = off).
     """
 
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
@@ -137,8 +148,27 @@ class Material:
     specular: tuple[float, float, float] = (1.0, 1.0, 1.0)
     emission: tuple[float, float, float] = (0.0, 0.0, 0.0)
     double_sided: bool = False
+    texture: Texture | None = None
+    specular_map: Texture | None = None
+    bump_map: Texture | None = None
+    bump_strength: float = 0.05
+    normal_map: Texture | None = None
+    displacement_map: Texture | None = None
+    displacement_mode: Literal["relief", "geometry"] = "relief"
+    displacement_scale: float = 0.05
+    relief_linear_steps: int = 24
+    relief_binary_steps: int = 8
+    relief_shadow_steps: int = 16
 
     def __post_init__(self) -> None:
+        for name in ("texture", "specular_map", "bump_map", "normal_map", "displacement_map"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), Texture):
+                raise TypeError(f"{name} must be a wgraster.Texture")
+        if self.displacement_mode != "relief":
+            raise ValueError("displacement_mode 'geometry' (tessellation) is not implemented yet; use 'relief'")
+        if not (1 <= self.relief_linear_steps <= 256 and 0 <= self.relief_binary_steps <= 32
+                and 0 <= self.relief_shadow_steps <= 256):
+            raise ValueError("relief steps out of range (linear 1..256, binary 0..32, shadow 0..256)")
         if self.shading not in SHADING_MODES:
             raise ValueError(f"shading must be one of {SHADING_MODES}, got {self.shading!r}")
         for name in ("color", "specular", "emission"):

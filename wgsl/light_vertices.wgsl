@@ -9,6 +9,8 @@
 #import dispatch
 #import fixed
 #import shadow
+#import texture
+#import surface
 #import lighting
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -21,6 +23,8 @@
 @group(0) @binding(7) var<storage, read_write> vertex_color: array<vec4f>;
 @group(0) @binding(8) var<storage, read> shadow_views: array<ShadowView>;
 @group(0) @binding(9) var<storage, read> shadow_maps: array<u32>;
+@group(0) @binding(10) var<storage, read> textures: array<TextureInfo>;
+@group(0) @binding(11) var<storage, read> texels: array<vec4f>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {

@@ -6,7 +6,10 @@
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
 // Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color, clip, shadow_views, shadow_maps.
+//        world_normal, vertex_color, clip, shadow_views, shadow_maps, uvs, textures, texels.
+//   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
+//   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
+//   barycentrics at the neighbouring pixel centres.
 // Writes: out_color (sRGB rgba8) always; with OUT_LINEAR out_linear (linear rgba f32),
 //         OUT_DEPTH out_depth (camera-space z, +inf background), OUT_NORMAL out_normal
 //         (world-space unit normal, 0 background), OUT_IDS out_ids (triangle id within its
@@ -15,6 +18,8 @@
 #import color
 #import fixed
 #import shadow
+#import texture
+#import surface
 #import lighting
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -35,6 +40,9 @@
 @group(0) @binding(15) var<storage, read> clip: array<vec4f>;
 @group(0) @binding(16) var<storage, read> shadow_views: array<ShadowView>;
 @group(0) @binding(17) var<storage, read> shadow_maps: array<u32>;
+@group(0) @binding(18) var<storage, read> uvs: array<vec2f>;
+@group(0) @binding(19) var<storage, read> textures: array<TextureInfo>;
+@group(0) @binding(20) var<storage, read> texels: array<vec4f>;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
@@ -51,6 +59,15 @@ fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_IDS
     out_ids[p] = ids;
 #endif
+}
+
+// Perspective-correct barycentrics of NDC point ndc: the point sum(b_i V_i) of the triangle's
+// plane that projects onto it, solved in homogeneous coordinates.
+fn barycentrics(c0: vec4f, c1: vec4f, c2: vec4f, ndc: vec2f) -> vec3f {
+    let ex = vec3f(c0.x - ndc.x * c0.w, c1.x - ndc.x * c1.w, c2.x - ndc.x * c2.w);
+    let ey = vec3f(c0.y - ndc.y * c0.w, c1.y - ndc.y * c1.w, c2.y - ndc.y * c2.w);
+    let b = cross(ex, ey);
+    return b / (b.x + b.y + b.z);
 }
 
 @compute @workgroup_size(8, 8)
@@ -75,17 +92,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let p0 = world_pos[f.x].xyz;
     let p1 = world_pos[f.y].xyz;
     let p2 = world_pos[f.z].xyz;
-    // Perspective-correct barycentrics of the pixel centre: the point sum(b_i V_i) of the
-    // triangle's plane that projects onto the pixel, solved in homogeneous coordinates.
     let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
                     1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
     let c0 = clip[f.x];
     let c1 = clip[f.y];
     let c2 = clip[f.z];
-    let ex = vec3f(c0.x - ndc.x * c0.w, c1.x - ndc.x * c1.w, c2.x - ndc.x * c2.w);
-    let ey = vec3f(c0.y - ndc.y * c0.w, c1.y - ndc.y * c1.w, c2.y - ndc.y * c2.w);
-    var b = cross(ex, ey);
-    b = b / (b.x + b.y + b.z);
+    let b = barycentrics(c0, c1, c2, ndc);
     let pos = b.x * p0 + b.y * p1 + b.z * p2;
 
     var face_n = normalize(cross(p1 - p0, p2 - p0));
@@ -101,7 +113,39 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
                       b.z * world_normal[f.z].xyz) * sgn;
         at = pos;
     }
-    var radiance = illuminate(m, at, n, pos, face_n);
+    var mat = m;
+#ifdef DETAIL
+    if (any(m.maps >= vec4i(0)) || m.relief_map >= 0) {
+        let t0 = uvs[f.x];
+        let t1 = uvs[f.y];
+        let t2 = uvs[f.z];
+        let uv0 = b.x * t0 + b.y * t1 + b.z * t2;
+        let bx = barycentrics(c0, c1, c2, ndc + vec2f(2.0 / f32(frame.size.x), 0.0));
+        let by = barycentrics(c0, c1, c2, ndc - vec2f(0.0, 2.0 / f32(frame.size.y)));
+        let duvdx = bx.x * t0 + bx.y * t1 + bx.z * t2 - uv0;
+        let duvdy = by.x * t0 + by.y * t1 + by.z * t2 - uv0;
+        let tf = tangent_frame(p0, p1, p2, t0, t1, t2);
+        var uv = uv0;
+        if (m.relief_map >= 0 && tf.ok) {
+            relief = relief_intersect(m, uv0, n, view_dir(pos), tf);
+            uv = relief.uv;
+            n = bump_normal(m.relief_map, m.detail.y, uv, n, tf);
+        }
+        if (m.maps.x >= 0) {
+            mat.color = vec4f(m.color.rgb * sample_texture(m.maps.x, uv, duvdx, duvdy).rgb, 1.0);
+        }
+        if (m.maps.y >= 0) {
+            mat.ks = m.ks * sample_texture(m.maps.y, uv, duvdx, duvdy).r;
+        }
+        if (m.maps.z >= 0 && tf.ok) {
+            n = bump_normal(m.maps.z, m.detail.x, uv, n, tf);
+        }
+        if (m.maps.w >= 0 && tf.ok) {
+            n = mapped_normal(m.maps.w, uv, duvdx, duvdy, n, tf);
+        }
+    }
+#endif
+    var radiance = illuminate(mat, at, n, pos, face_n);
     if (m.shading == SHADING_GOURAUD) {
         let side = select(0u, 1u, flip);
         radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +

@@ -1,8 +1,8 @@
 // The course notes' illumination model, per light i:
 //   I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i
 // with K_A = ka * color, K_D = kd * color, K_S = ks * specular, and each light's term
-// scaled by its shadow-map visibility. Needs `lights`, `frame`, `shadow_views` and
-// `shadow_maps` declared by the including pass.
+// scaled by its shadow-map visibility and relief self-shadowing. Needs `lights`, `frame`,
+// `shadow_views`, `shadow_maps`, `textures` and `texels` declared by the including pass.
 
 // Light reaching point p from light l: unit direction towards the light and intensity.
 struct Incident {
@@ -89,6 +89,20 @@ fn area_light(m: Material, l: Light, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
     return c * l.color.rgb;
 }
 
+// The notes' vis(i): shadow maps (SHADOWS) and relief self-shadowing (DETAIL). A CPU SIMD
+// backend runs every branch some lane takes, so features a frame does not use are compiled
+// out by these defines rather than skipped at run time.
+fn light_visibility(l: Light, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
+    var vis = 1.0;
+#ifdef SHADOWS
+    vis *= shadow_visibility(l, ps, ng, to_light);
+#endif
+#ifdef DETAIL
+    vis *= relief_visibility(to_light);
+#endif
+    return vis;
+}
+
 // Linear radiance leaving point p with unit shading normal n towards the viewer. Shadows are
 // looked up at ps (the pixel's point; p itself except for flat shading's centroid) with
 // geometric normal ng, used to offset the lookup off the surface.
@@ -96,11 +110,13 @@ fn illuminate(m: Material, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);
     var c = m.emission.rgb + m.ka * m.color.rgb * frame.ambient.rgb;
     for (var i = 0u; i < frame.num_lights; i++) {
+#ifdef AREA_LIGHTS
         if (lights[i].kind == LIGHT_AREA) {
             let to_light = normalize(lights[i].position.xyz - ps);
-            c += area_light(m, lights[i], p, n, v) * shadow_visibility(lights[i], ps, ng, to_light);
+            c += area_light(m, lights[i], p, n, v) * light_visibility(lights[i], ps, ng, to_light);
             continue;
         }
+#endif
         let inc = incident(lights[i], p);
         let ndl = dot(n, inc.dir);
         if (ndl <= 0.0) {
@@ -108,7 +124,7 @@ fn illuminate(m: Material, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
         }
         let r = 2.0 * ndl * n - inc.dir;
         let spec = pow(max(dot(v, r), 0.0), m.shininess);
-        let vis = shadow_visibility(lights[i], ps, ng, inc.dir);
+        let vis = light_visibility(lights[i], ps, ng, inc.dir);
         c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * inc.intensity * vis;
     }
     return c;

@@ -56,6 +56,21 @@ struct Material {
     cull_back: u32,         // 1: back faces are culled in setup
     double_sided: u32,      // 1: back faces are lit with the flipped normal
     _pad: u32,
+    maps: vec4i,            // textures (index or -1): diffuse colour, specular, bump, normal
+    relief_map: i32,        // height map ray-marched for relief mapping, or -1
+    relief_linear: u32,     // linear search steps (1 = binary search alone)
+    relief_binary: u32,     // binary search steps
+    relief_shadow: u32,     // 1: march towards each light for self-shadowing
+    detail: vec4f,          // x: bump strength (world height of B = 1), y: relief depth
+                            // (world units), z: relief shadow steps
+}
+
+// One texture: linear RGBA float texels with a mip chain.
+struct TextureInfo {
+    offset: u32,            // first texel of level 0 in texels[]
+    _pad: u32,
+    size: vec2u,            // level 0 width, height
+    mode: vec4u,            // x: wrap, y: filter, z: mip levels
 }
 
 const LIGHT_DIRECTIONAL: u32 = 0u;
