@@ -60,6 +60,23 @@ def test_shadows_flag_darkens_the_floor_behind_the_spheres(tmp_path):
                  "--light", "area:0,4,2:0,-1,0:1:4", "--light", "ambient:0.1"]) == 0
 
 
+def test_texture_flags(tmp_path):
+    mesh = trimesh.creation.box()
+    uv = np.c_[mesh.vertices[:, 0] + 0.5, mesh.vertices[:, 1] + 0.5]
+    mesh.visual = trimesh.visual.TextureVisuals(uv=uv)
+    path = tmp_path / "box.obj"
+    mesh.export(path)
+    tex = tmp_path / "checker.png"
+    iio.imwrite(tex, (((np.indices((64, 64)) // 8).sum(0) % 2) * 255).astype(np.uint8))
+    out = tmp_path / "t.png"
+    assert main(["render", str(path), "-o", str(out), "--size", "64x64", "--texture", str(tex),
+                 "--bump", str(tex), "--relief", str(tex)]) == 0
+    assert len(np.unique(iio.imread(out).reshape(-1, 4), axis=0)) > 10
+    plain = tmp_path / "plain.obj"
+    trimesh.creation.box().export(plain)
+    assert main(["render", str(plain), "-o", str(out), "--texture", str(tex)]) == 2
+
+
 def test_info(capsys):
     assert main(["info"]) == 0
     text = capsys.readouterr().out

@@ -22,6 +22,7 @@ from .scene import (
     Shadow,
     SpotLight,
 )
+from .texture import Texture
 
 OUTPUT_CHOICES = {"color": ("color",), "depth": ("depth",), "normal": ("normal",),
                   "ids": ("triangle_id", "instance_id"), "linear": ("color_linear",)}
@@ -103,6 +104,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--shading", choices=SHADING_MODES, help="shading mode of the mesh (or all demo objects)")
     r.add_argument("--color", type=lambda s: _floats(s, 3, "color"), default=(0.8, 0.8, 0.8),
                    help="linear RGB base colour of the mesh")
+    r.add_argument("--texture", help="diffuse colour texture of the mesh (sRGB image; needs uvs)")
+    r.add_argument("--bump", help="bump map (height image, linear) of the mesh")
+    r.add_argument("--bump-strength", type=float, default=0.05, help="world height of bump value 1")
+    r.add_argument("--normal-map", help="tangent-space normal map (linear image) of the mesh")
+    r.add_argument("--relief", help="height image ray-marched as relief (displacement) mapping")
+    r.add_argument("--relief-scale", type=float, default=0.05, help="world depth of relief value 0")
     r.add_argument("--outputs", type=_outputs, default=("color",),
                    help="comma list of color,depth,normal,ids,linear; extras go to OUTPUT_outputs/")
     r.add_argument("--background", type=lambda s: _floats(s, 4, "background"), default=None,
@@ -118,7 +125,15 @@ def build_parser() -> argparse.ArgumentParser:
 def _mesh_scene(args) -> tuple[Scene, Camera]:
     mesh = Mesh.load(args.mesh)
     scene = Scene(background=args.background or (0, 0, 0, 0))
-    scene.add(mesh, material=Material(color=args.color, shading=args.shading or "phong"))
+    maps = {"texture": Texture(args.texture) if args.texture else None,
+            "bump_map": Texture(args.bump, srgb=False) if args.bump else None,
+            "normal_map": Texture(args.normal_map, srgb=False) if args.normal_map else None,
+            "displacement_map": Texture(args.relief, srgb=False) if args.relief else None}
+    if any(maps.values()) and mesh.uvs is None:
+        raise ValueError(f"{args.mesh} has no texture coordinates, so maps cannot be applied")
+    scene.add(mesh, material=Material(color=args.color, shading=args.shading or "phong",
+                                      bump_strength=args.bump_strength, displacement_scale=args.relief_scale,
+                                      **maps))
     lo, hi = scene.bounds()
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)

@@ -1,0 +1,181 @@
+"""A gallery of the course notes' classic algorithms, one image each, rendered with wgraster.
+
+    python examples/gallery.py [OUT_DIR]     (default: gallery/)
+
+Writes one PNG per topic and gallery.png, a contact sheet of all of them.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import imageio.v3 as iio
+import numpy as np
+import trimesh
+
+import wgraster as wr
+from wgraster.demo import floor_mesh
+
+W, H = 320, 240
+SPHERE = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=4))
+COARSE = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=1))
+BOX = wr.Mesh.from_trimesh(trimesh.creation.box())
+
+
+def camera(eye=(0, 2.5, 6), target=(0, 0, 0)) -> wr.Camera:
+    return wr.Camera.look_at(eye=eye, target=target, fov_y=40, width=W, height=H)
+
+
+def base(lights=True) -> wr.Scene:
+    scene = wr.Scene(background=(0.05, 0.05, 0.08, 1))
+    scene.add(floor_mesh(4, 8, -1.0), material=wr.Material(color=(0.6, 0.6, 0.6), ks=0.05))
+    if lights:
+        scene.add(wr.AmbientLight(intensity=0.2))
+        scene.add(wr.DirectionalLight(direction=(-0.5, -1, -0.4), intensity=0.9))
+    return scene
+
+
+def transforms():
+    """Scene graph: a vase (sphere) on a commode (box); rotating the commode carries the vase."""
+    scene = base()
+    commode = scene.add(BOX, material=wr.Material(color=(0.5, 0.3, 0.15)),
+                        transform=wr.translate(0, -0.5, 0) @ wr.rotate_y(30) @ wr.scale(2, 1, 1))
+    vase = scene.group(transform=wr.scale(0.5, 1, 1), parent=commode)
+    scene.add(SPHERE, material=wr.Material(color=(0.2, 0.4, 0.8)),
+              transform=wr.translate(0.6, 1.0, 0) @ wr.scale(0.4), parent=vase)
+    return scene, camera()
+
+
+def camera_cop_vrp():
+    """The notes' camera: COP, VRP, VUP and focal distance d with window half-height h."""
+    scene = base()
+    for x in (-1.5, 0, 1.5):
+        scene.add(SPHERE, material=wr.Material(color=(0.8, 0.5, 0.2)), transform=wr.translate(x, 0, 0) @ wr.scale(0.6))
+    cam = wr.Camera.from_cop_vrp(cop=(2, 3, 5), vrp=(0, 0, 0), vup=(0, 1, 0), d=1.0, h=0.45, width=W, height=H)
+    return scene, cam
+
+
+def clipping():
+    """Near-plane clipping: the camera's near plane cuts through a box; the cut is clean."""
+    scene = base()
+    scene.add(BOX, material=wr.Material(color=(0.3, 0.7, 0.4), double_sided=True), transform=wr.scale(3))
+    return scene, wr.Camera.look_at(eye=(0.5, 0.3, 1.9), target=(0, 0, 0), width=W, height=H, near=0.6)
+
+
+def zbuffer():
+    """The z-buffer: the depth output, near = bright."""
+    scene, cam = transforms()
+    return scene, cam, "depth"
+
+
+def culling():
+    """Back-face culling: a double-sided open box shows its inside; a single-sided one hides it."""
+    scene = base()
+    open_box = trimesh.creation.box()
+    open_box.update_faces(np.abs(open_box.face_normals[:, 1] - 1) > 1e-6)   # remove the top
+    mesh = wr.Mesh.from_trimesh(open_box)
+    scene.add(mesh, material=wr.Material(color=(0.8, 0.3, 0.3), double_sided=True), transform=wr.translate(-1.2, 0, 0))
+    scene.add(mesh, material=wr.Material(color=(0.8, 0.3, 0.3)), transform=wr.translate(1.2, 0, 0))
+    return scene, camera(eye=(0, 4, 4))
+
+
+def lights():
+    """Ambient, directional, point (1/d^2) and spot lights."""
+    scene = base(lights=False)
+    scene.add(SPHERE, material=wr.Material(color=(0.8, 0.8, 0.8)), transform=wr.scale(0.8))
+    scene.add(wr.AmbientLight(intensity=0.1))
+    scene.add(wr.DirectionalLight(direction=(1, -1, 0), color=(0.4, 0.4, 1.0), intensity=0.5))
+    scene.add(wr.PointLight(position=(-2, 1, 1.5), color=(1, 0.5, 0.2), intensity=6))
+    scene.add(wr.SpotLight(position=(1.5, 3, 1), direction=(-0.3, -1, -0.2), intensity=20, inner_angle=12,
+                           outer_angle=20))
+    return scene, camera()
+
+
+def shading_modes():
+    """Flat, Gouraud and Phong shading of the same coarse sphere (Gouraud misses highlights)."""
+    scene = base()
+    for i, mode in enumerate(("flat", "gouraud", "phong")):
+        scene.add(COARSE, material=wr.Material(color=(0.7, 0.2, 0.2), ks=0.8, shininess=40, shading=mode),
+                  transform=wr.translate(1.6 * (i - 1), 0, 0) @ wr.scale(0.7))
+    return scene, camera()
+
+
+def shadows():
+    """Shadow maps: directional (PCF) and a soft area light (PCSS)."""
+    scene = base(lights=False)
+    scene.add(SPHERE, material=wr.Material(color=(0.8, 0.6, 0.2)), transform=wr.translate(-1, 0, 0) @ wr.scale(0.6))
+    scene.add(BOX, material=wr.Material(color=(0.3, 0.6, 0.8)), transform=wr.translate(1, -0.5, 0))
+    scene.add(wr.AmbientLight(intensity=0.15))
+    scene.add(wr.DirectionalLight(direction=(-0.6, -1, -0.3), intensity=0.6, shadow=True))
+    scene.add(wr.AreaLight(position=(0.5, 3, 1), shape="disc", size=1.2, intensity=2.0, shadow=True))
+    return scene, camera()
+
+
+def checker(n=256, k=16):
+    c = ((np.indices((n, n)) // k).sum(0) % 2).astype(np.float64)
+    return np.stack([0.9 * c + 0.1, 0.3 + 0.4 * c, 0.2 + 0.0 * c], -1)
+
+
+def textured_quad(material: wr.Material, tilt=-60):
+    quad = wr.Mesh.from_arrays([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]],
+                               uvs=[[0, 0], [1, 0], [1, 1], [0, 1]])
+    scene = wr.Scene(background=(0.05, 0.05, 0.08, 1))
+    scene.add(quad, material=material, transform=wr.rotate_x(tilt) @ wr.scale(2))
+    scene.add(wr.AmbientLight(intensity=0.15))
+    scene.add(wr.DirectionalLight(direction=(-1, -0.6, -0.5), intensity=1.0))
+    return scene, wr.Camera.look_at(eye=(0, 1.5, 3.5), target=(0, 0, 0), width=W, height=H)
+
+
+def textures():
+    """Classical texturing: the texture is K_D; trilinear mipmaps, perspective-correct."""
+    return textured_quad(wr.Material(texture=wr.Texture(checker()), ks=0.1))
+
+
+def bump():
+    """Bump mapping (Blinn): the normal follows the height map's derivatives; the geometry stays flat."""
+    y, x = np.indices((256, 256)) / 256
+    h = 0.5 + 0.5 * np.sin(2 * np.pi * 8 * x) * np.sin(2 * np.pi * 8 * y)
+    return textured_quad(wr.Material(color=(0.7, 0.7, 0.8), ks=0.5, bump_map=wr.Texture(h, srgb=False),
+                                     bump_strength=0.03))
+
+
+def relief():
+    """Displacement by ray-marching the height field (relief mapping) with self-shadowing."""
+    y, x = np.indices((256, 256)) / 256
+    bricks = ((np.abs((x * 4) % 1 - 0.5) < 0.42) & (np.abs((y * 8 + 0.5 * (np.floor(x * 4) % 2)) % 1 - 0.5) < 0.38))
+    return textured_quad(wr.Material(texture=wr.Texture(checker(256, 256) * 0 + (0.7, 0.35, 0.25)), ks=0.1,
+                                     displacement_map=wr.Texture(bricks.astype(float), srgb=False),
+                                     displacement_scale=0.08))
+
+
+TOPICS = [transforms, camera_cop_vrp, clipping, zbuffer, culling, lights, shading_modes, shadows,
+          textures, bump, relief]
+
+
+def main(out_dir: str = "gallery") -> None:
+    os.makedirs(out_dir, exist_ok=True)
+    tiles = []
+    with wr.Renderer() as r:
+        for topic in TOPICS:
+            spec = topic()
+            scene, cam = spec[:2]
+            frame = r.render(scene, cam, outputs=("color", "depth"))
+            img = frame.color
+            if len(spec) == 3:   # show the depth buffer
+                d = frame.depth
+                hit = np.isfinite(d)
+                g = np.zeros(d.shape)
+                g[hit] = 1 - (d[hit] - d[hit].min()) / max(np.ptp(d[hit]), 1e-9)
+                img = np.dstack([np.round(g * 255).astype(np.uint8)] * 3 + [np.full(d.shape, 255, np.uint8)])
+            iio.imwrite(os.path.join(out_dir, f"{topic.__name__}.png"), img)
+            tiles.append(img)
+            print(f"{topic.__name__:15s} {topic.__doc__.splitlines()[0]}")
+    while len(tiles) % 4:
+        tiles.append(np.full_like(tiles[0], 13) | np.array([0, 0, 0, 255], np.uint8))
+    rows = [np.concatenate(tiles[i:i + 4], 1) for i in range(0, len(tiles), 4)]
+    iio.imwrite(os.path.join(out_dir, "gallery.png"), np.concatenate(rows, 0))
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
