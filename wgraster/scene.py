@@ -197,8 +197,8 @@ class Shadow:
 
     resolution: int = 1024
     pcf: int = 3
-    normal_offset: float = 1.5
-    light_offset: float = 1.0
+    normal_offset: float = 1.0
+    light_offset: float = 1.5
 
     def __post_init__(self) -> None:
         if not (16 <= self.resolution <= 8192 and self.resolution % 16 == 0):

@@ -1,6 +1,6 @@
 // Shadow-map lookup: the notes' visibility term vis(i). The point is moved off the surface by
-// `normal offset` texels along the geometric normal (on the light's side) and `light offset`
-// texels towards the light, then compared with the stored depth of the nearest occluder;
+// `normal offset` (+ the PCF kernel's radius) texels along the geometric normal (on the
+// light's side) and `light offset` texels towards the light, then compared with the stored depth of the nearest occluder;
 // PCF averages the comparison over a kernel of texels. Needs `shadow_views` and
 // `shadow_maps` declared by the including pass.
 
@@ -77,7 +77,12 @@ fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     let c = v.view_proj * vec4f(p, 1.0);
     let texel = v.texel.x * select(1.0, c.w, v.texel.y > 0.5);
     let n = select(-ng, ng, dot(ng, to_light) >= 0.0);
-    let q = p + n * (texel * l.shadow_bias.x) + to_light * (texel * l.shadow_bias.y);
+    // The normal offset grows with the PCF kernel's radius times the slope (sin of the angle
+    // to the light): a tap r texels up a grazing slope would otherwise read the surface
+    // itself as its occluder, while thin occluders lit head-on keep their full shadow.
+    let slope = sqrt(max(0.0, 1.0 - dot(n, to_light) * dot(n, to_light)));
+    let offset = l.shadow_bias.x + select(0.5 * f32(max(l.shadow.z, 1u)) * slope, 0.0, l.kind == LIGHT_AREA);
+    let q = p + n * (texel * offset) + to_light * (texel * l.shadow_bias.y);
     let cq = v.view_proj * vec4f(q, 1.0);
     if (cq.w <= 0.0) {
         return 1.0;
