@@ -7,6 +7,7 @@ import os
 import sys
 
 import numpy as np
+import wgpu
 
 from .camera import Camera
 from .device import INSTALL_HINT, NoAdapterError
@@ -168,11 +169,11 @@ def cmd_render(args) -> int:
                 node.material.shading = args.shading
         if args.light:
             scene.lights.clear()
-        if args.background:
+        if args.background is not None:
             scene.background = args.background
     for light in args.light:
         scene.add(light)
-    if args.shadows:
+    if args.shadows is not None:
         for light in scene.lights:
             if hasattr(light, "shadow"):
                 light.shadow = Shadow(resolution=args.shadows, pcf=args.pcf)
@@ -223,3 +224,6 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError, FileNotFoundError, OSError) as exc:
         print(f"wgraster: error: {exc}", file=sys.stderr)
         return 2
+    except wgpu.GPUError as exc:
+        print(f"wgraster: the GPU refused the work: {exc}", file=sys.stderr)
+        return 4

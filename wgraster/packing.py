@@ -18,8 +18,7 @@ SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 STATUS_WORDS = 8
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
-STATUS_TILES, STATUS_NONFINITE = 4, 5
-FAIL_RECORDS, FAIL_LIST = 1, 2
+STATUS_NONFINITE = 5
 TILE = 16              # must match TILE in types.wgsl
 GUARD_PX = 16384.0     # guard band half-extent in pixels around the image centre
 
@@ -35,7 +34,7 @@ def pack_rgba8(rgba) -> int:
 
 
 def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
-               record_capacity: int, list_capacity: int) -> np.ndarray:
+               record_capacity: int, list_capacity: int, num_vertices: int) -> np.ndarray:
     """struct Frame as 64 uint32 words."""
     w = np.zeros(FRAME_BYTES // 4, dtype=np.uint32)
     f = w.view(np.float32)
@@ -60,6 +59,9 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     w[55] = list_capacity
     w[56] = pack_rgba8(background)
     w[57] = tiles_x * tiles_y
+    w[58] = num_vertices
+    if not np.all(np.isfinite(f[:48])):
+        raise ValueError("camera or ambient light values must be finite")
     return w
 
 
@@ -81,7 +83,7 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
             f[i, 16:32] = mat_cols(np.linalg.inv(m).T)
         if not np.all(np.isfinite(f[i, :32])):
             raise ValueError(f"node transform {i} overflows float32 (NaN/inf after conversion)")
-        w[i, 32:35] = material_index[i], tri_offsets[i], node_index[i]
+        w[i, 32:36] = material_index[i], tri_offsets[i], node_index[i], np.linalg.det(m[:3, :3]) < 0
     return w.ravel()
 
 
@@ -102,8 +104,7 @@ def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> 
         w[i, 16] = SHADING_MODES.index(m.shading)
         w[i, 17] = 0 if m.double_sided else 1
         w[i, 18] = 1 if m.double_sided else 0
-        i32[i, 20:25] = (slot(m.texture), slot(m.specular_map), slot(m.bump_map), slot(m.normal_map),
-                         slot(m.displacement_map))
+        i32[i, 20:25] = [slot(t) for t in m.maps]
         w[i, 25:28] = m.relief_linear_steps, m.relief_binary_steps, 1 if m.relief_shadow_steps else 0
         f[i, 28:31] = m.bump_strength, m.displacement_scale, m.relief_shadow_steps
     return w.ravel()

@@ -3,7 +3,7 @@
 The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Reading this
 file top to bottom is reading the pipeline:
 
-    [per shadow map: transform (clip only) -> raster (depth only)] -> transform ->
+    transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
     [light_vertices] -> raster -> shade
     where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
     bin_scan, bin_scatter, raster_tile]
@@ -80,10 +80,10 @@ class ShadowMap:
     offset: int
 
 
-def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: int) -> Dispatch:
+def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: int, label: str) -> Dispatch:
     return Dispatch("transform", defines, ((
         frame, Bind("positions"), Bind("normals"), Bind("vert_instance"), Bind("instances"),
-        Bind("world_pos"), Bind("world_normal"), Bind(clip)),), linear_grid(num_vertices))
+        Bind("world_pos"), Bind("world_normal"), Bind(clip)),), linear_grid(num_vertices), label=label)
 
 
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
@@ -127,10 +127,11 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     if shadows:
         steps.append(Clear("shadow_maps"))
     if num_vertices:
-        steps.append(_transform(Bind("frame"), "clip", frozenset(), num_vertices))
+        steps.append(_transform(Bind("frame"), "clip", frozenset(), num_vertices, "transform"))
         for k, sm in enumerate(shadows):
             frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
-            steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices))
+            steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices,
+                                    "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
             steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ")
     if num_vertices and gouraud:

@@ -42,11 +42,13 @@ class Renderer:
 
     def __init__(self, device: str | None = None, *, vis64: bool | None = None,
                  small_dim: int = 8, chunk_triangles: int = MAX_CHUNK):
+        if not 0 <= small_dim <= 120:
+            raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
+        if not 1 <= chunk_triangles <= MAX_CHUNK:
+            raise ValueError(f"chunk_triangles must be in 1..{MAX_CHUNK}")
         self.device, self.info = open_device(select_adapter(device), vis64)
         self.info: DeviceInfo
         self.pipelines = PipelineCache(self.device)
-        if not 0 <= small_dim <= 120:
-            raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         self.small_dim = int(small_dim)
         self.chunk_triangles = int(chunk_triangles)
         self.record_capacity = 1 << 12
@@ -74,6 +76,9 @@ class Renderer:
         for b in self._buffers.values():
             b.destroy()
         self._buffers.clear()
+        if self._query_set is not None:
+            self._query_set.destroy()
+            self._query_set = None
         self._bind_groups.clear()
         self._geometry_key = None
         self._texture_key = None
@@ -137,6 +142,7 @@ class Renderer:
             self._upload(name, data, exact=True)
         for name in ("world_pos", "world_normal", "clip"):
             self._buffer(name, nv * 16, exact=True)
+        self._check_binding("Gouraud vertex colours", nv * 32)
         self._buffer("vertex_color", nv * 32, exact=True)
         self._geometry_key = key
         self._num_vertices, self._num_triangles = nv, nt
@@ -159,22 +165,23 @@ class Renderer:
             m = n.world_transform()
             if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:3, :3])) < 1e-300:
                 raise ValueError(f"node {n.name or '?'} has a non-finite or singular transform")
+            if not np.allclose(m[3], (0, 0, 0, 1)):
+                raise ValueError(f"node {n.name or '?'} has a projective transform; only affine ones are supported")
+            if n.mesh.uvs is None and n.material.uses_textures:
+                raise ValueError(f"node {n.name or '?'}: its material has texture maps but the mesh has no uvs")
             models.append(m)
         def frame_words(cam: Camera) -> np.ndarray:
             return pk.pack_frame(cam, scene.lights, scene.background, self.small_dim,
-                                 self.record_capacity, self.list_capacity)
+                                 self.record_capacity, self.list_capacity, self._num_vertices)
 
         self._upload("frame", frame_words(camera))
         self._upload("chunk", pk.pack_chunks(chunks))
         self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes]))
-        textures = list({id(t): t for m in materials for t in (
-            m.texture, m.specular_map, m.bump_map, m.normal_map, m.displacement_map) if t is not None}.values())
+        textures = list({id(t): t for m in materials for t in m.maps if t is not None}.values())
         key = tuple(t.version for t in textures)
         if key != self._texture_key:
             info, texels = pk.pack_textures(textures)
-            if texels.nbytes > self.max_binding:
-                raise ValueError(f"textures need {texels.nbytes >> 20} MiB; this adapter binds at most "
-                                 f"{self.max_binding >> 20} MiB")
+            self._check_binding("the scene's textures", texels.nbytes)
             self._upload("textures", info, exact=True)
             self._upload("texels", texels, exact=True)
             self._texture_key = key
@@ -186,11 +193,26 @@ class Renderer:
             maps.append(ShadowMap(v.camera.width, offset))
             offset += v.camera.width ** 2
         if views:
+            self._check_binding("shadow maps", 4 * offset)
             self._upload("shadow_frames", np.concatenate([frame_words(v.camera) for v in views]))
             self._upload("shadow_views", pk.pack_shadow_views(views, [m.offset for m in maps]))
             self._buffer("shadow_maps", 4 * offset, exact=True)
             self._buffer("shadow_clip", 16 * self._num_vertices, exact=True)
+        else:
+            self._release("shadow_frames", "shadow_views", "shadow_maps", "shadow_clip")
         return maps
+
+    def _check_binding(self, what: str, nbytes: int) -> None:
+        if nbytes > self.max_binding:
+            raise ValueError(f"{what} need {nbytes / 2**20:.0f} MiB in one buffer binding; this adapter "
+                             f"allows {self.max_binding / 2**20:.0f} MiB (use a smaller image, shadow "
+                             "resolution or fewer textures)")
+
+    def _release(self, *names: str) -> None:
+        for name in names:
+            if name in self._buffers:
+                self._buffers.pop(name).destroy()
+                self._bind_groups.clear()
 
     def _frame_buffers(self, width: int, height: int, outputs: set[str], views: list[ShadowView]) -> None:
         """Frame-sized buffers, the requested output buffers (others are released) and the
@@ -198,13 +220,14 @@ class Renderer:
         n = width * height
         ntiles = max([-(-width // pk.TILE) * -(-height // pk.TILE)] +
                      [(v.camera.width // pk.TILE) ** 2 for v in views])
+        self._check_binding(f"a {width}x{height} visibility buffer", n * 8)
         self._buffer("vis", n * 8, exact=True)
         for name, bpp in set(_OUT_BUFFERS.values()):
             if name in outputs:
+                self._check_binding(f"the {name[4:]} output at {width}x{height}", n * bpp)
                 self._buffer(name, n * bpp, exact=True)
-            elif name in self._buffers:
-                self._buffers.pop(name).destroy()
-                self._bind_groups.clear()
+            else:
+                self._release(name)
         self._buffer("unused", 16)
         self._buffer("unused_read", 256)
         for name in ("tile_count", "tile_fill", "tile_offset", "tile_queue"):
@@ -267,6 +290,8 @@ class Renderer:
         if use_ts:
             count = 2 * len(dispatches)
             if self._query_set is None or self._query_set.count < count:
+                if self._query_set is not None:
+                    self._query_set.destroy()
                 self._query_set = dev.create_query_set(type=wgpu.QueryType.timestamp, count=count)
                 self._buffer("timestamps", 8 * count,
                              wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
@@ -339,8 +364,7 @@ class Renderer:
             gouraud = any(m.shading == "gouraud" for m in mats)
             features = frozenset(
                 ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in scene.lights) else set()) |
-                ({"DETAIL"} if any(m.texture or m.specular_map or m.bump_map or m.normal_map or m.displacement_map
-                                   for m in mats) else set()))
+                ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
                                gouraud, maps, features)
             data, timings = self._execute(steps, reads, profile)

@@ -29,7 +29,8 @@ def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 class Mesh:
-    """An indexed triangle mesh in model space. Faces wind counter-clockwise seen from the front."""
+    """An indexed triangle mesh in model space. Faces wind counter-clockwise seen from the front.
+    Build one with ``from_arrays``, ``from_trimesh`` or ``load`` (they validate the arrays)."""
 
     def __init__(self, positions: np.ndarray, faces: np.ndarray, normals: np.ndarray, uvs: np.ndarray | None):
         self.positions = positions
@@ -73,6 +74,8 @@ class Mesh:
             n = np.asarray(normals, dtype=np.float32)
             if n.shape != p.shape or not np.all(np.isfinite(n)):
                 raise ValueError(f"normals must be finite with shape {p.shape}, got {n.shape}")
+            if np.any(np.linalg.norm(n[np.unique(f)], axis=1) == 0):
+                raise ValueError("normals of vertices used by faces must be non-zero")
         uv = None
         if uvs is not None:
             uv = np.asarray(uvs, dtype=np.float32)
@@ -160,10 +163,22 @@ class Material:
     relief_binary_steps: int = 8
     relief_shadow_steps: int = 16
 
+    @property
+    def maps(self) -> tuple[Texture | None, ...]:
+        """The texture slots, in the order the shader packs them."""
+        return (self.texture, self.specular_map, self.bump_map, self.normal_map, self.displacement_map)
+
+    @property
+    def uses_textures(self) -> bool:
+        return any(t is not None for t in self.maps)
+
     def __post_init__(self) -> None:
         for name in ("texture", "specular_map", "bump_map", "normal_map", "displacement_map"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), Texture):
                 raise TypeError(f"{name} must be a wgraster.Texture")
+        if not (np.isfinite(self.bump_strength) and np.isfinite(self.displacement_scale)
+                and self.displacement_scale >= 0):
+            raise ValueError("bump_strength must be finite and displacement_scale finite and >= 0")
         if self.displacement_mode != "relief":
             raise ValueError("displacement_mode 'geometry' (tessellation) is not implemented yet; use 'relief'")
         if not (1 <= self.relief_linear_steps <= 256 and 0 <= self.relief_binary_steps <= 32
@@ -342,8 +357,11 @@ class Node:
 
     def world_transform(self) -> np.ndarray:
         """This node's transform composed with all its ancestors' (parent @ child)."""
-        m, node = self.transform, self.parent
+        m, node, seen = self.transform, self.parent, {id(self)}
         while node is not None:
+            if id(node) in seen:
+                raise ValueError("the scene graph has a cycle of parents")
+            seen.add(id(node))
             m = node.transform @ m
             node = node.parent
         return m
@@ -353,14 +371,22 @@ class Scene:
     """Nodes and lights. ``background`` is straight-alpha sRGB RGBA in [0, 1]."""
 
     def __init__(self, background: ArrayLike = (0.0, 0.0, 0.0, 0.0)):
-        bg = np.asarray(background, dtype=np.float64).reshape(-1)
+        self.nodes: list[Node] = []
+        self.lights: list[Light] = []
+        self.background = background
+
+    @property
+    def background(self) -> tuple[float, float, float, float]:
+        return self._background
+
+    @background.setter
+    def background(self, value: ArrayLike) -> None:
+        bg = np.asarray(value, dtype=np.float64).reshape(-1)
         if bg.shape == (3,):
             bg = np.append(bg, 1.0)
         if bg.shape != (4,) or not np.all((bg >= 0) & (bg <= 1)):
             raise ValueError("background must be 3 or 4 numbers in [0, 1]")
-        self.background = tuple(bg)
-        self.nodes: list[Node] = []
-        self.lights: list[Light] = []
+        self._background = tuple(bg)
 
     def add(self, item: Mesh | Light | Node, material: Material | None = None,
             transform: ArrayLike | None = None, parent: Node | None = None, name: str = ""):

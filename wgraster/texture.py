@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 
 WRAPS = ("repeat", "clamp", "mirror")
 FILTERS = ("nearest", "bilinear", "trilinear")
-MAX_SIZE = 8192
+MAX_SIZE = 4096
 _versions = itertools.count(1)
 
 

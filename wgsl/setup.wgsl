@@ -135,7 +135,7 @@ fn bin_large(t: RasterTri) {
 }
 
 // Snap, cull, bound and route one (possibly clipped) triangle.
-fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool) {
+fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: bool) {
     var v0 = snap(c0.xy / c0.w, frame.size);
     var v1 = snap(c1.xy / c1.w, frame.size);
     var v2 = snap(c2.xy / c2.w, frame.size);
@@ -144,8 +144,9 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool) {
     if (area == 0li) {
         return;
     }
-    // area < 0 is counter-clockwise in NDC: a front face.
-    if (area > 0li && cull_back) {
+    // area < 0 is counter-clockwise in NDC: a front face (the other way round when the
+    // instance's transform mirrors it).
+    if ((area > 0li) != mirrored && cull_back) {
         return;
     }
     if (area < 0li) {
@@ -166,8 +167,10 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool) {
     let bb = vec4i(pmin, pmax);
     let zz = vec4f(z, 1.0 / f32(area));
     let ext = pmax - pmin;
-    // small_dim <= 120 (host-checked), so small triangles are narrow: edge32 is exact.
-    if (ext.x < frame.small_dim && ext.y < frame.small_dim) {
+    // The pixel bbox is clipped to the screen, so also require narrow vertices: edge32 must
+    // be exact (a huge triangle poking into a corner has a small clipped bbox).
+    let span = hi - lo;
+    if (ext.x < frame.small_dim && ext.y < frame.small_dim && max(span.x, span.y) <= NARROW_EXTENT) {
         rasterize_small(v0, v1, v2, zz, bb, id);
     } else {
         bin_large(RasterTri(v0, v1, v2, id, 0u, zz, bb));
@@ -182,12 +185,13 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     }
     let t = chunk.start + i;
     let f = vec3u(faces[3u * t], faces[3u * t + 1u], faces[3u * t + 2u]);
-    let inst = instances[vert_instance[f.x]];
+    let inst = vert_instance[f.x];
+    let mirrored = instances[inst].mirrored != 0u;
 #ifdef DEPTH_ONLY
     // Shadow maps draw both sides: the surface nearest the light, front or back, occludes.
     let cull_back = false;
 #else
-    let cull_back = materials[inst.material].cull_back != 0u;
+    let cull_back = materials[instances[inst].material].cull_back != 0u;
 #endif
     let c0 = clip[f.x];
     let c1 = clip[f.y];
@@ -200,7 +204,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         return;
     }
     if (!(needs_clip(c0) || needs_clip(c1) || needs_clip(c2))) {
-        emit(c0, c1, c2, t, cull_back);
+        emit(c0, c1, c2, t, cull_back, mirrored);
         return;
     }
     poly[0] = c0;
@@ -211,6 +215,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         n = clip_poly(n, k);
     }
     for (var j = 2u; j < n; j++) {
-        emit(poly[0], poly[j - 1u], poly[j], t, cull_back);
+        emit(poly[0], poly[j - 1u], poly[j], t, cull_back, mirrored);
     }
 }

@@ -100,7 +100,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let b = barycentrics(c0, c1, c2, ndc);
     let pos = b.x * p0 + b.y * p1 + b.z * p2;
 
-    var face_n = normalize(cross(p1 - p0, p2 - p0));
+    var face_n = normalize(cross(p1 - p0, p2 - p0)) * select(1.0, -1.0, instances[inst].mirrored != 0u);
     // A visible back face of a double-sided material is lit from its own side.
     let flip = m.double_sided != 0u && dot(face_n, view_dir(pos)) < 0.0;
     let sgn = select(1.0, -1.0, flip);
@@ -109,8 +109,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     var n = face_n;
     var at = (p0 + p1 + p2) / 3.0;
     if (m.shading != SHADING_FLAT) {
-        n = normalize(b.x * world_normal[f.x].xyz + b.y * world_normal[f.y].xyz +
-                      b.z * world_normal[f.z].xyz) * sgn;
+        let ni = b.x * world_normal[f.x].xyz + b.y * world_normal[f.y].xyz + b.z * world_normal[f.z].xyz;
+        n = select(face_n, normalize(ni) * sgn, dot(ni, ni) > 1e-20);
         at = pos;
     }
     var mat = m;

@@ -17,7 +17,7 @@
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
     let v = linear_index(gid, nwg);
-    if (v >= arrayLength(&vert_instance)) {
+    if (v >= frame.num_vertices) {
         return;
     }
     let inst = vert_instance[v];

@@ -26,9 +26,14 @@ fn incident(l: Light, p: vec3f) -> Incident {
         // A hard cone when inner == outer (smoothstep needs distinct edges).
         let cone = select(smoothstep(l.params.y, l.params.x, c),
                           select(0.0, 1.0, c >= l.params.y), l.params.x <= l.params.y);
-        intensity = intensity * cone * pow(max(c, 0.0), l.params.z);
+        intensity = intensity * cone * select(pow(max(c, 0.0), l.params.z), 1.0, l.params.z == 0.0);
     }
     return Incident(dir, intensity);
+}
+
+// (V.R)^n, with 0^0 = 1 (WGSL leaves pow(0, 0) undefined).
+fn phong_lobe(vr: f32, n: f32) -> f32 {
+    return select(pow(vr, n), 1.0, n == 0.0);
 }
 
 // Direction from p towards the viewer.
@@ -47,6 +52,8 @@ fn area_sample(l: Light, i: u32, j: u32) -> vec3f {
     var o: vec2f;
     if (l.params.z < 0.5) {
         o = u * l.params.xy;
+    } else if (all(u == vec2f(0.0))) {
+        o = vec2f(0.0);    // the centre sample of an odd grid (the map below divides by u)
     } else {
         var r: f32;
         var phi: f32;
@@ -82,7 +89,7 @@ fn area_light(m: Material, l: Light, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
                 continue;
             }
             let r = 2.0 * ndl * n - dir;
-            let spec = pow(max(dot(v, r), 0.0), m.shininess);
+            let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
             c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * (emit * weight / dist2);
         }
     }
@@ -123,7 +130,7 @@ fn illuminate(m: Material, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
             continue;
         }
         let r = 2.0 * ndl * n - inc.dir;
-        let spec = pow(max(dot(v, r), 0.0), m.shininess);
+        let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
         let vis = light_visibility(lights[i], ps, ng, inc.dir);
         c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * inc.intensity * vis;
     }

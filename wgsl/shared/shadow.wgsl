@@ -96,11 +96,12 @@ fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
         return 1.0;   // outside the light's view: nothing there casts a shadow
     }
     let res = f32(v.map.y);
-    let sx = i32(floor((ndc.x * 0.5 + 0.5) * res));
-    let sy = i32(floor((0.5 - ndc.y * 0.5) * res));
+    let st = vec2f((ndc.x * 0.5 + 0.5) * res, (0.5 - ndc.y * 0.5) * res);
     if (l.kind == LIGHT_AREA) {
-        return soft_shadow(l, v, vec2f((ndc.x * 0.5 + 0.5) * res, (0.5 - ndc.y * 0.5) * res), ndc.z, cq.w);
+        return soft_shadow(l, v, st, ndc.z, cq.w);
     }
+    let sx = i32(floor(st.x));
+    let sy = i32(floor(st.y));
     let kernel = i32(max(l.shadow.z, 1u));
     let half = (kernel - 1) / 2;
     let key = depth_key(max(ndc.z, 0.0));

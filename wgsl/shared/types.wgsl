@@ -18,7 +18,7 @@ struct Frame {
     list_capacity: u32,     // capacity of the tile list buffer
     background: u32,        // packed sRGB rgba8 of the background
     num_tiles: u32,
-    _pad0: u32,
+    num_vertices: u32,
     _pad1: u32,
 }
 
@@ -37,7 +37,7 @@ struct Instance {
     material: u32,
     tri_offset: u32,        // first global triangle index of this instance
     node: u32,              // index of the node in Scene.nodes (the instance_id output)
-    _pad: u32,
+    mirrored: u32,          // 1 when the model matrix has a negative determinant (flips winding)
 }
 
 const SHADING_FLAT: u32 = 0u;

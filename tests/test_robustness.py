@@ -1,0 +1,112 @@
+"""Regressions found in review: mirrored transforms, huge triangles poking into a corner,
+odd disc-light sample grids, binding-size limits, and inputs that must be refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import ndc_camera, soup_scene
+from reference import rasterize
+
+import wgraster as wr
+
+
+def test_mirrored_transform_keeps_front_faces(renderer):
+    """scale(-1, 1, 1) flips the winding: culling and face normals must follow."""
+    sphere = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3))
+    cam = wr.Camera.look_at(eye=(0, 0, 4), width=64, height=64)
+    frames = []
+    for t in (wr.scale(1), wr.scale(-1, 1, 1)):
+        scene = wr.Scene()
+        scene.add(sphere, material=wr.Material(shading="flat"), transform=t)
+        scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
+        frames.append(renderer.render(scene, cam, outputs=("depth", "normal")))
+    hit = np.isfinite(frames[0].depth)
+    assert np.array_equal(hit, np.isfinite(frames[1].depth))
+    np.testing.assert_allclose(frames[1].depth[hit], frames[0].depth[hit], rtol=0.05)   # the near side
+    assert (frames[1].normal[hit][:, 2] > 0).all()     # facing the camera
+
+
+@pytest.mark.parametrize("k", [1185, 2443, 9000])
+def test_huge_triangle_poking_into_a_corner(renderer, k):
+    """Its clipped pixel bbox is tiny, but its vertices span thousands of pixels: it must not
+    take the 32-bit one-thread path."""
+    w = h = 64
+    s = np.array([[-k, -k], [8, -k], [8, 8]], float)
+    x, y = 2 * s[:, 0] / w - 1, 1 - 2 * s[:, 1] / h
+    tri = np.stack([x, y, np.full(3, 0.5)], -1)[None]
+    got = renderer.render(soup_scene(tri), ndc_camera(w, h), outputs=("triangle_id",)).triangle_id
+    want = rasterize(np.concatenate([tri, np.ones((1, 3, 1))], -1).astype(np.float32), w, h).ids
+    assert np.array_equal(got, want) and (want == 0).sum() > 30
+
+
+@pytest.mark.parametrize("samples", [1, 3, 5])
+def test_disc_light_with_an_odd_sample_grid(renderer, samples):
+    scene = wr.Scene()
+    quad = wr.Mesh.from_arrays([[-2, 0, -2], [2, 0, -2], [2, 0, 2], [-2, 0, 2]], [[0, 2, 1], [0, 3, 2]])
+    scene.add(quad, material=wr.Material(ka=0, kd=1, ks=0))
+    scene.add(wr.AreaLight(position=(0, 1, 0), shape="disc", size=0.5, samples=samples))
+    cam = wr.Camera.orthographic_look_at(eye=(0, 5, 0), up=(0, 0, -1), height_extent=4, width=32, height=32)
+    lin = renderer.render(scene, cam, outputs=("color_linear",)).color_linear
+    assert np.all(np.isfinite(lin)) and lin[16, 16, 0] > 0.1
+
+
+def test_zero_length_normals_are_refused():
+    with pytest.raises(ValueError, match="non-zero"):
+        wr.Mesh.from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], normals=np.zeros((3, 3)))
+
+
+def test_frame_buffers_beyond_the_binding_limit_are_a_clear_error(renderer):
+    cam = wr.Camera.look_at(eye=(0, 0, 3), width=4200, height=4200)
+    with pytest.raises(ValueError, match="visibility buffer"):
+        renderer.render(wr.Scene(), cam)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()))
+    scene.add(wr.PointLight(position=(0, 3, 0), shadow=wr.Shadow(resolution=2560)))
+    with pytest.raises(ValueError, match="shadow maps"):
+        renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=32, height=32))
+
+
+def test_textures_on_a_mesh_without_uvs_are_refused(renderer):
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()),
+              material=wr.Material(texture=wr.Texture(np.zeros((4, 4, 3), np.uint8))))
+    with pytest.raises(ValueError, match="no uvs"):
+        renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
+
+
+def test_projective_node_transforms_are_refused(renderer):
+    t = np.eye(4)
+    t[3, 2] = 0.5
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()), transform=t)
+    with pytest.raises(ValueError, match="projective"):
+        renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
+
+
+def test_parent_cycles_are_refused():
+    a = wr.Node()
+    b = wr.Node(parent=a)
+    a.parent = b
+    with pytest.raises(ValueError, match="cycle"):
+        b.world_transform()
+
+
+def test_non_finite_lights_and_materials_are_refused(renderer):
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()))
+    scene.add(wr.AmbientLight(intensity=float("nan")))
+    with pytest.raises(ValueError, match="finite"):
+        renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
+    with pytest.raises(ValueError):
+        wr.Material(bump_strength=float("inf"))
+    with pytest.raises(ValueError, match="not implemented"):
+        wr.Material(displacement_mode="geometry")
+
+
+def test_bad_renderer_arguments():
+    with pytest.raises(ValueError, match="small_dim"):
+        wr.Renderer(small_dim=500)
+    with pytest.raises(ValueError, match="chunk_triangles"):
+        wr.Renderer(chunk_triangles=0)
