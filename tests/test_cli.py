@@ -72,6 +72,8 @@ def test_texture_flags(tmp_path):
     assert main(["render", str(path), "-o", str(out), "--size", "64x64", "--texture", str(tex),
                  "--bump", str(tex), "--relief", str(tex)]) == 0
     assert len(np.unique(iio.imread(out).reshape(-1, 4), axis=0)) > 10
+    assert main(["render", str(path), "-o", str(out), "--size", "64x64", "--displace", str(tex),
+                 "--displace-scale", "0.2", "--tessellation", "8"]) == 0
     plain = tmp_path / "plain.obj"
     trimesh.creation.box().export(plain)
     assert main(["render", str(plain), "-o", str(out), "--texture", str(tex)]) == 2

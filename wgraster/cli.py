@@ -111,6 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--normal-map", help="tangent-space normal map (linear image) of the mesh")
     r.add_argument("--relief", help="height image ray-marched as relief (displacement) mapping")
     r.add_argument("--relief-scale", type=float, default=0.05, help="world depth of relief value 0")
+    r.add_argument("--displace", help="height image for geometric displacement (tessellated) of the mesh")
+    r.add_argument("--displace-scale", type=float, default=0.05, help="model units of displacement value 1")
+    r.add_argument("--tessellation", type=int, default=16, help="segments per edge for --displace")
     r.add_argument("--outputs", type=_outputs, default=("color",),
                    help="comma list of color,depth,normal,ids,linear; extras go to OUTPUT_outputs/")
     r.add_argument("--background", type=lambda s: _floats(s, 4, "background"), default=None,
@@ -129,12 +132,17 @@ def _mesh_scene(args) -> tuple[Scene, Camera]:
     maps = {"texture": Texture(args.texture) if args.texture else None,
             "bump_map": Texture(args.bump, srgb=False) if args.bump else None,
             "normal_map": Texture(args.normal_map, srgb=False) if args.normal_map else None,
-            "displacement_map": Texture(args.relief, srgb=False) if args.relief else None}
+            "displacement_map": Texture(args.relief or args.displace, srgb=False)
+            if (args.relief or args.displace) else None}
+    if args.relief and args.displace:
+        raise ValueError("use either --relief or --displace")
     if any(maps.values()) and mesh.uvs is None:
         raise ValueError(f"{args.mesh} has no texture coordinates, so maps cannot be applied")
     scene.add(mesh, material=Material(color=args.color, shading=args.shading or "phong",
-                                      bump_strength=args.bump_strength, displacement_scale=args.relief_scale,
-                                      **maps))
+                                      bump_strength=args.bump_strength,
+                                      displacement_scale=args.displace_scale if args.displace else args.relief_scale,
+                                      displacement_mode="geometry" if args.displace else "relief",
+                                      tessellation=args.tessellation, **maps))
     lo, hi = scene.bounds()
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)

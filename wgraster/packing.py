@@ -10,7 +10,7 @@ from .shadows import ShadowView
 
 FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
 CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
-INSTANCE_WORDS = 36
+INSTANCE_WORDS = 40
 MATERIAL_WORDS = 32
 TEXTURE_WORDS = 8
 LIGHT_WORDS = 32
@@ -74,7 +74,7 @@ def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:
 
 
 def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offsets: list[int],
-                   node_index: list[int]) -> np.ndarray:
+                   node_index: list[int], cells: list[int]) -> np.ndarray:
     w = np.zeros((max(len(models), 1), INSTANCE_WORDS), dtype=np.uint32)
     f = w.view(np.float32)
     for i, m in enumerate(models):
@@ -83,7 +83,7 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
             f[i, 16:32] = mat_cols(np.linalg.inv(m).T)
         if not np.all(np.isfinite(f[i, :32])):
             raise ValueError(f"node transform {i} overflows float32 (NaN/inf after conversion)")
-        w[i, 32:36] = material_index[i], tri_offsets[i], node_index[i], np.linalg.det(m[:3, :3]) < 0
+        w[i, 32:37] = material_index[i], tri_offsets[i], node_index[i], np.linalg.det(m[:3, :3]) < 0, cells[i]
     return w.ravel()
 
 
@@ -104,7 +104,10 @@ def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> 
         w[i, 16] = SHADING_MODES.index(m.shading)
         w[i, 17] = 0 if m.double_sided else 1
         w[i, 18] = 1 if m.double_sided else 0
-        i32[i, 20:25] = [slot(t) for t in m.maps]
+        i32[i, 20:24] = [slot(t) for t in m.maps[:4]]
+        displaced = slot(m.displacement_map)
+        i32[i, 24] = displaced if m.displacement_mode == "relief" else -1
+        i32[i, 19] = displaced if m.displacement_mode == "geometry" else -1
         w[i, 25:28] = m.relief_linear_steps, m.relief_binary_steps, 1 if m.relief_shadow_steps else 0
         f[i, 28:31] = m.bump_strength, m.displacement_scale, m.relief_shadow_steps
     return w.ravel()

@@ -3,7 +3,7 @@
 The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Reading this
 file top to bottom is reading the pipeline:
 
-    transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
+    [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
     [light_vertices] -> raster -> shade
     where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
     bin_scan, bin_scatter, raster_tile]
@@ -115,17 +115,23 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
-               shadows: list[ShadowMap], features: frozenset[str]) -> list[Step]:
+               shadows: list[ShadowMap], features: frozenset[str], generated: int) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
     ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics).
     ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``DETAIL``); shading
-    passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only."""
+    passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
+    ``generated``: vertices the tessellate pass computes (geometric displacement) first."""
     lighting = features | ({"SHADOWS"} if shadows else set())
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
         steps.append(Clear("shadow_maps"))
+    if generated:
+        steps.append(Dispatch("tessellate", frozenset(), ((
+            Bind("tess_params"), Bind("tess_rows"), Bind("tess_source"), Bind("vert_instance"),
+            Bind("instances"), Bind("materials"), Bind("textures"), Bind("texels"), Bind("positions"),
+            Bind("normals"), Bind("uvs")),), linear_grid(generated)))
     if num_vertices:
         steps.append(_transform(Bind("frame"), "clip", frozenset(), num_vertices, "transform"))
         for k, sm in enumerate(shadows):

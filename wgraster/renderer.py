@@ -17,6 +17,7 @@ from .plan import Clear, Dispatch, ShadowMap, Step, build_plan
 from .scene import AreaLight, Material, Scene
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
+from .tessellation import tessellate
 
 OUTPUTS = ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id")
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
@@ -62,6 +63,7 @@ class Renderer:
         self._texture_key: tuple | None = None
         self._num_vertices = 0
         self._num_triangles = 0
+        self._num_generated = 0
         self._query_set = None
 
     # -- context manager -------------------------------------------------------------------
@@ -102,21 +104,35 @@ class Renderer:
 
     def _upload(self, name: str, data: np.ndarray, exact: bool = False) -> None:
         data = np.ascontiguousarray(data)
-        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames") else _STORAGE
+        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames", "tess_params") else _STORAGE
         b = self._buffer(name, data.nbytes, usage, exact=exact)
         if data.nbytes:
             self.device.queue.write_buffer(b, 0, data)
 
+    @staticmethod
+    def _tess_level(node) -> int:
+        """Segments per edge of a geometrically displaced node, 0 for an ordinary one."""
+        m = node.material
+        if m.displacement_mode == "geometry" and m.displacement_map is not None:
+            return m.tessellation
+        return 0
+
     def _upload_geometry(self, scene: Scene) -> list[int]:
-        """Upload positions, normals, faces and vertex->instance of every mesh node, only when
-        the set of meshes changed. Returns each mesh node's first global triangle index."""
+        """Upload positions, normals, uvs, faces and vertex->instance of every mesh node, only
+        when the set of meshes (or a tessellation level) changed. Geometrically displaced
+        nodes get their tessellation pattern instead: their vertices are computed by the
+        tessellate pass, after every other node's. Returns each node's first triangle."""
         nodes = [n for n in scene.nodes if n.mesh is not None]
-        offsets = np.cumsum([0] + [n.mesh.num_triangles for n in nodes]).tolist()
-        key = tuple(n.mesh.version for n in nodes)
+        levels = [self._tess_level(n) for n in nodes]
+        counts = [n.mesh.num_triangles * max(lv, 1) ** 2 for n, lv in zip(nodes, levels, strict=True)]
+        offsets = np.cumsum([0] + counts).tolist()
+        key = tuple((n.mesh.version, lv) for n, lv in zip(nodes, levels, strict=True))
         if key == self._geometry_key:
             return offsets[:-1]
-        nv = sum(len(n.mesh.positions) for n in nodes)
-        nt = offsets[-1]
+        plain_v = sum(len(n.mesh.positions) for n, lv in zip(nodes, levels, strict=True) if not lv)
+        gen_v = sum(n.mesh.num_triangles * (lv + 1) * (lv + 2) // 2
+                    for n, lv in zip(nodes, levels, strict=True) if lv)
+        nv, nt = plain_v + gen_v, offsets[-1]
         if nt * 12 > self.max_binding or nv * 16 > self.max_binding:
             raise ValueError(
                 f"scene too large: {nt} triangles / {nv} vertices; this adapter binds at most "
@@ -126,10 +142,20 @@ class Renderer:
         faces = np.zeros((nt, 3), np.uint32)
         vinst = np.zeros(nv, np.uint32)
         uvs = np.zeros((nv, 2), np.float32)
-        v = 0
-        for i, n in enumerate(nodes):
+        rows, sources = [np.zeros((0, 4), np.uint32)], [np.zeros((0, 8), np.float32)]
+        v, g, src = 0, plain_v, 0
+        for i, (n, lv) in enumerate(zip(nodes, levels, strict=True)):
             m = n.mesh
             k = len(m.positions)
+            if lv:
+                r, f = tessellate(m.faces, lv, src, g)
+                rows.append(r)
+                sources.append(np.concatenate([m.positions, m.uvs[:, :1], m.normals, m.uvs[:, 1:]], 1))
+                faces[offsets[i]:offsets[i + 1]] = f
+                vinst[g:g + len(r)] = i
+                g += len(r)
+                src += k
+                continue
             pos[v:v + k, :3] = m.positions
             nrm[v:v + k, :3] = m.normals
             faces[offsets[i]:offsets[i + 1]] = m.faces + v
@@ -138,14 +164,16 @@ class Renderer:
                 uvs[v:v + k] = m.uvs
             v += k
         for name, data in (("positions", pos), ("normals", nrm), ("faces", faces),
-                           ("vert_instance", vinst), ("uvs", uvs)):
+                           ("vert_instance", vinst), ("uvs", uvs), ("tess_rows", np.concatenate(rows)),
+                           ("tess_source", np.concatenate(sources).astype(np.float32))):
             self._upload(name, data, exact=True)
+        self._upload("tess_params", np.array([plain_v, gen_v, 0, 0], np.uint32))
         for name in ("world_pos", "world_normal", "clip"):
             self._buffer(name, nv * 16, exact=True)
         self._check_binding("Gouraud vertex colours", nv * 32)
         self._buffer("vertex_color", nv * 32, exact=True)
         self._geometry_key = key
-        self._num_vertices, self._num_triangles = nv, nt
+        self._num_vertices, self._num_triangles, self._num_generated = nv, nt, gen_v
         self.uploads += 1
         return offsets[:-1]
 
@@ -176,7 +204,8 @@ class Renderer:
 
         self._upload("frame", frame_words(camera))
         self._upload("chunk", pk.pack_chunks(chunks))
-        self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes]))
+        cells = [max(self._tess_level(n), 1) ** 2 for _, n in nodes]
+        self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells))
         textures = list({id(t): t for m in materials for t in m.maps if t is not None}.values())
         key = tuple(t.version for t in textures)
         if key != self._texture_key:
@@ -237,7 +266,8 @@ class Renderer:
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
-                     "world_normal", "clip", "vertex_color", "uvs", "textures", "texels"):
+                     "world_normal", "clip", "vertex_color", "uvs", "textures", "texels", "tess_rows",
+                     "tess_source"):
             self._buffer(name, 16)
 
     # -- execution ---------------------------------------------------------------------------
@@ -366,7 +396,7 @@ class Renderer:
                 ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in scene.lights) else set()) |
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud, maps, features)
+                               gouraud, maps, features, self._num_generated)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:

@@ -140,6 +140,9 @@ class Material:
     (``1 - red`` is the depth below the surface, ``displacement_scale`` world units at depth 1)
     with ``relief_linear_steps`` of linear search then ``relief_binary_steps`` of binary
     search, and darkens where the relief blocks a light (``relief_shadow_steps``, 0 = off).
+    ``displacement_mode="geometry"`` instead tessellates every face into ``tessellation``^2
+    triangles and moves the vertices out along the normal by ``displacement_scale * red``
+    (model units) before visibility: true silhouettes, and shadows of the displaced shape.
     """
 
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
@@ -162,6 +165,7 @@ class Material:
     relief_linear_steps: int = 24
     relief_binary_steps: int = 8
     relief_shadow_steps: int = 16
+    tessellation: int = 16
 
     @property
     def maps(self) -> tuple[Texture | None, ...]:
@@ -179,8 +183,10 @@ class Material:
         if not (np.isfinite(self.bump_strength) and np.isfinite(self.displacement_scale)
                 and self.displacement_scale >= 0):
             raise ValueError("bump_strength must be finite and displacement_scale finite and >= 0")
-        if self.displacement_mode != "relief":
-            raise ValueError("displacement_mode 'geometry' (tessellation) is not implemented yet; use 'relief'")
+        if self.displacement_mode not in ("relief", "geometry"):
+            raise ValueError("displacement_mode must be 'relief' or 'geometry'")
+        if not 1 <= self.tessellation <= 64:
+            raise ValueError("tessellation (segments per edge) must be in 1..64")
         if not (1 <= self.relief_linear_steps <= 256 and 0 <= self.relief_binary_steps <= 32
                 and 0 <= self.relief_shadow_steps <= 256):
             raise ValueError("relief steps out of range (linear 1..256, binary 0..32, shadow 0..256)")
@@ -416,12 +422,16 @@ class Scene:
                              parent=parent, name=name))
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """World-space axis-aligned bounds of all meshes."""
+        """World-space axis-aligned bounds of all meshes (grown by the largest displacement of
+        geometrically displaced ones)."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
         for node in self.nodes:
             if node.mesh is None:
                 continue
             m = node.world_transform()
             p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
-            lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+            pad = 0.0
+            if node.material.displacement_mode == "geometry" and node.material.displacement_map is not None:
+                pad = node.material.displacement_scale * float(np.linalg.norm(m[:3, :3], 2))
+            lo, hi = np.minimum(lo, p.min(0) - pad), np.maximum(hi, p.max(0) + pad)
         return lo, hi

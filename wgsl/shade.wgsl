@@ -152,6 +152,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
                    b.z * vertex_color[2u * f.z + side].rgb;
     }
     out_color[p] = pack4x8unorm(vec4f(linear_to_srgb(radiance), 1.0));
-    let ids = vec2i(i32(tri - instances[inst].tri_offset), i32(instances[inst].node));
+    let ids = vec2i(i32((tri - instances[inst].tri_offset) / instances[inst].cells), i32(instances[inst].node));
     write_aovs(p, vec4f(radiance, 1.0), -(frame.view * vec4f(pos, 1.0)).z, n, ids);
 }

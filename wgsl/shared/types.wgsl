@@ -38,6 +38,10 @@ struct Instance {
     tri_offset: u32,        // first global triangle index of this instance
     node: u32,              // index of the node in Scene.nodes (the instance_id output)
     mirrored: u32,          // 1 when the model matrix has a negative determinant (flips winding)
+    cells: u32,             // sub-triangles per face of a tessellated (displaced) mesh, else 1
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 const SHADING_FLAT: u32 = 0u;
@@ -55,7 +59,7 @@ struct Material {
     shading: u32,
     cull_back: u32,         // 1: back faces are culled in setup
     double_sided: u32,      // 1: back faces are lit with the flipped normal
-    _pad: u32,
+    displace_map: i32,      // height map of geometric displacement (tessellate), or -1
     maps: vec4i,            // textures (index or -1): diffuse colour, specular, bump, normal
     relief_map: i32,        // height map ray-marched for relief mapping, or -1
     relief_linear: u32,     // linear search steps (1 = binary search alone)
