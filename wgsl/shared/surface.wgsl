@@ -113,8 +113,8 @@ fn relief_visibility(l: vec3f) -> f32 {
     }
     let duv = to_uv(l - relief.n * ln, relief.frame) * (relief.scale / ln);  // per unit of rise
     let steps = max(relief.steps, 1u);
-    for (var k = 1u; k < steps; k++) {
-        let rise = relief.depth * f32(k) / f32(steps);
+    for (var k = 0u; k < steps; k++) {
+        let rise = relief.depth * (f32(k) + 0.5) / f32(steps);   // midpoints of `steps` segments
         let s = relief.depth - rise;
         if (s > 1.0 - height(relief.map, relief.uv + duv * rise) + 1e-3) {
             return 0.0;
