@@ -380,11 +380,59 @@ def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, sce
     hit_rp = ndc_depth < 1.0
     both = hit_wg & hit_rp
     diff = np.abs(frame.color[..., :3].astype(np.int16) - color[..., :3].astype(np.int16))
+    if renderer.info.adapter_type == "CPU":
+        # timestamps do not bracket the work on lavapipe: one extra frame with every pass
+        # submitted and waited for on its own gives the breakdown
+        timings = [renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings]
     names = dict.fromkeys(name for t in timings for name in t)
     passes = {k: statistics.median(float(t.get(k, 0.0)) for t in timings) for k in names}
     return Row(name, size, num_triangles(scene), statistics.median(wg_times),
                statistics.median(rp_times), passes, float(hit_wg.mean()), float(np.mean(hit_wg != hit_rp)),
                float(diff[both].mean()) if both.any() else 0.0, renderer.gpu_bytes, rss)
+
+
+def shadow_scene(shadows: bool) -> Scene:
+    """Three icospheres (subdivision 5) on a floor under a directional and a spot light, with
+    or without (default, 1024^2) shadow maps on both."""
+    from .demo import floor_mesh
+    from .scene import Material, Shadow, SpotLight
+    from .transforms import translate
+
+    scene = Scene()
+    sphere = _icosphere(5)
+    for x in (-2.2, 0.0, 2.2):
+        scene.add(sphere, transform=translate(x, 0, 0))
+    scene.add(floor_mesh(5, 16, -1.0), material=Material(color=(0.7, 0.7, 0.7), ks=0.05))
+    shadow = Shadow() if shadows else False
+    scene.add(DirectionalLight(direction=(-0.4, -1.0, -0.5), shadow=shadow))
+    scene.add(SpotLight(position=(0, 4, 2), direction=(0, -1, -0.4), intensity=15, shadow=shadow))
+    scene.add(AmbientLight(intensity=0.2))
+    return scene
+
+
+def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup: int) -> str:
+    """wgraster with and without shadow maps on the same scene (the render-pipeline baseline
+    has no shadows, so this is wgraster against itself)."""
+    body = []
+    for size in sizes:
+        ms = {}
+        for shadows in (False, True):
+            scene = shadow_scene(shadows)
+            camera = framing_camera(scene, *size)
+            times = []
+            for i in range(warmup + frames):
+                t0 = time.perf_counter()
+                renderer.render(scene, camera, outputs=("color", "depth"))
+                if i >= warmup:
+                    times.append((time.perf_counter() - t0) * 1e3)
+            ms[shadows] = statistics.median(times)
+            if shadows:
+                prof = renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings
+                shadow_ms = sum(v for k, v in prof.items() if k.startswith("shadow"))
+        body.append([_size(size), f"{ms[False]:.1f}", f"{ms[True]:.1f}", f"{ms[True] - ms[False]:.1f}",
+                     f"{ms[True] / ms[False]:.2f}", f"{shadow_ms:.1f}"])
+    return markdown_table(["size", "no shadows ms", "2 shadow maps ms", "cost ms", "ratio",
+                           "shadow passes ms (profiled)"], body)
 
 
 def run_rows(renderer: Renderer, scenes: dict[str, Callable[[], Scene]], sizes: list[Size],
@@ -539,6 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time `python -m wgraster render` from process start to image written")
     p.add_argument("--memory", action="store_true",
                    help="peak Renderer.gpu_bytes and process RSS per scene")
+    p.add_argument("--shadows", action="store_true",
+                   help="cost of two (default 1024^2) shadow maps on a sphere-and-floor scene")
     p.add_argument("--device", help="adapter for Renderer(device=...): cpu, gpu or a name substring")
     return p
 
@@ -566,6 +616,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.memory:
             print("\nMemory (RSS includes the render-pipeline baseline's resources):\n")
             print(memory_table(rows))
+    if args.shadows:
+        print("\nCost of shadows (3 spheres + floor, directional + spot light, default 1024^2 maps):\n")
+        print(shadow_cost_table(renderer, sizes, frames, warmup))
     if args.sweep:
         subdivisions = SWEEP_SUBDIVISIONS[:3] if args.quick else SWEEP_SUBDIVISIONS
         sweep = {f"ico{s}": (lambda s=s: icosphere_scene(s)) for s in subdivisions}
