@@ -113,3 +113,13 @@ def test_bad_arguments(tmp_path, capsys, args, message):
         code = exc.code
     assert code == 2
     assert message in capsys.readouterr().err
+
+
+def test_bench_runs(capsys):
+    """The benchmark's own smoke run (both renderers agree on coverage); it asserts no time."""
+    assert main(["bench", "--scenes", "ico2", "overdraw", "--sizes", "64x48", "--frames", "1",
+                 "--warmup", "0", "--shadows"]) == 0
+    out = capsys.readouterr().out
+    assert "| ico2 | 64x48 |" in out and "Cost of shadows" in out
+    row = next(line for line in out.splitlines() if line.startswith("| ico2 | 64x48 |"))
+    assert float(row.split("|")[10]) < 0.01      # mask diff: both draw the same pixels

@@ -28,7 +28,7 @@ from . import packing as pk
 from .camera import Camera
 from .renderer import Renderer
 from .scene import AmbientLight, DirectionalLight, Material, Mesh, Scene
-from .shaders import SHADER_DIR
+from .shaders import preprocess_source
 from .transforms import translate
 
 Size = tuple[int, int]
@@ -132,10 +132,23 @@ def num_triangles(scene: Scene) -> int:
 # -- the plain render pipeline -----------------------------------------------------------------
 
 _RENDER_WGSL = """
+#import types
+#import color
+#import fixed
+#import shadow
+#import texture
+#import surface
+#import lighting
+
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> instances: array<Instance>;
 @group(0) @binding(2) var<storage, read> materials: array<Material>;
 @group(0) @binding(3) var<storage, read> lights: array<Light>;
+// declared for the shared lighting code; unused without SHADOWS / DETAIL, so not bound
+@group(1) @binding(0) var<storage, read> shadow_views: array<ShadowView>;
+@group(1) @binding(1) var<storage, read> shadow_maps: array<u32>;
+@group(1) @binding(2) var<storage, read> textures: array<TextureInfo>;
+@group(1) @binding(3) var<storage, read> texels: array<vec4f>;
 
 struct Varyings {
     @builtin(position) clip: vec4f,
@@ -166,15 +179,13 @@ fn fs_main(v: Varyings, @builtin(front_facing) front: bool) -> @location(0) vec4
     let m = materials[v.material];
     let sgn = select(1.0, -1.0, m.double_sided != 0u && !front);
     let n = normalize(v.normal) * sgn;
-    return vec4f(linear_to_srgb(illuminate(m, v.world, n)), 1.0);
+    return vec4f(linear_to_srgb(illuminate(m, v.world, n, v.world, n)), 1.0);
 }
 """
 
 
 def _render_shader_source() -> str:
-    shared = SHADER_DIR / "shared"
-    parts = [(shared / f"{name}.wgsl").read_text() for name in ("types", "color", "lighting")]
-    return "\n".join(parts + [_RENDER_WGSL])
+    return preprocess_source(_RENDER_WGSL)
 
 
 def _align(n: int, a: int) -> int:
@@ -258,12 +269,12 @@ class RenderPipelineBaseline:
         tri_offsets = np.cumsum([0] + [n.mesh.num_triangles for n in nodes])[:-1].tolist()
         instances = pk.pack_instances([n.world_transform() for n in nodes],
                                       [mat_index[id(n.material)] for n in nodes], tri_offsets,
-                                      list(range(len(nodes))))
+                                      list(range(len(nodes))), [1] * len(nodes))
         self.frame_buffer = self._upload(np.zeros(pk.FRAME_BYTES // 4, np.uint32),
                                          wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
         resources = [self.frame_buffer, self._upload(instances, storage),
-                     self._upload(pk.pack_materials(materials), storage),
-                     self._upload(pk.pack_lights(scene.lights), storage)]
+                     self._upload(pk.pack_materials(materials, {}), storage),
+                     self._upload(pk.pack_lights(scene.lights, []), storage)]
         self.bind_group = self.device.create_bind_group(layout=self.group_layout, entries=[
             {"binding": i, "resource": {"buffer": b, "offset": 0, "size": b.size}}
             for i, b in enumerate(resources)])
@@ -286,7 +297,7 @@ class RenderPipelineBaseline:
         self._targets(w, h)
         dev = self.device
         dev.queue.write_buffer(self.frame_buffer, 0, pk.pack_frame(camera, scene.lights,
-                                                                   scene.background, 0, 0, 0))
+                                                                   scene.background, 0, 0, 0, 0))
         enc = dev.create_command_encoder()
         rp = enc.begin_render_pass(
             color_attachments=[{"view": self.views[0], "clear_value": scene.background,

@@ -35,12 +35,18 @@ def _read(path: Path) -> str:
 
 def preprocess(name: str, defines: frozenset[str] = frozenset(), root: Path = SHADER_DIR) -> str:
     """Return the WGSL source of pass ``name`` with imports inlined once and variants chosen."""
+    return preprocess_source(_read(root / f"{name}.wgsl"), defines, root, origin=f"{name}.wgsl")
+
+
+def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Path = SHADER_DIR,
+                      origin: str = "<source>") -> str:
+    """The same for WGSL source text (for example a custom pass that imports shared files)."""
     seen: set[str] = set()
     out: list[str] = []
 
-    def include(path: Path) -> None:
+    def include(source: str, path: str) -> None:
         active: list[bool] = []  # one entry per open #if: whether its branch is kept
-        for lineno, line in enumerate(_read(path).splitlines(), 1):
+        for lineno, line in enumerate(source.splitlines(), 1):
             m = _DIRECTIVE.match(line)
             keep = all(active)
             if m is None:
@@ -62,11 +68,12 @@ def preprocess(name: str, defines: frozenset[str] = frozenset(), root: Path = SH
                 active.pop()
             elif keep and arg not in seen:  # import
                 seen.add(arg)
-                include(root / "shared" / f"{arg}.wgsl")
+                shared = root / "shared" / f"{arg}.wgsl"
+                include(_read(shared), str(shared))
         if active:
             raise ShaderError(f"{path}: unterminated #ifdef")
 
-    include(root / f"{name}.wgsl")
+    include(text, origin)
     return "\n".join(out) + "\n"
 
 
