@@ -120,7 +120,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
     ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics).
-    ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``DETAIL``); shading
+    ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
+    ``SPOT_LIGHTS``, ``DETAIL``); shading
     passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
     ``generated``: vertices the tessellate pass computes (geometric displacement) first."""
     lighting = features | ({"SHADOWS"} if shadows else set())

@@ -14,7 +14,7 @@ from .camera import Camera
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
 from .plan import Clear, Dispatch, ShadowMap, Step, build_plan
-from .scene import AreaLight, Material, Scene
+from .scene import AreaLight, Material, PointLight, Scene, SpotLight
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
 from .tessellation import tessellate
@@ -394,6 +394,9 @@ class Renderer:
             gouraud = any(m.shading == "gouraud" for m in mats)
             features = frozenset(
                 ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in scene.lights) else set()) |
+                ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in scene.lights)
+                 else set()) |
+                ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
                                gouraud, maps, features, self._num_generated)

@@ -32,14 +32,14 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     if (v >= frame.num_vertices) {
         return;
     }
-    let m = materials[instances[vert_instance[v]].material];
-    if (m.shading != SHADING_GOURAUD) {
+    let mi = instances[vert_instance[v]].material;
+    if (materials[mi].shading != SHADING_GOURAUD) {
         return;
     }
     let p = world_pos[v].xyz;
     let n = world_normal[v].xyz;
-    vertex_color[2u * v] = vec4f(illuminate(m, p, n, p, n), 1.0);
-    if (m.double_sided != 0u) {
-        vertex_color[2u * v + 1u] = vec4f(illuminate(m, p, -n, p, -n), 1.0);
+    vertex_color[2u * v] = vec4f(illuminate(materials[mi].lit, p, n, p, n), 1.0);
+    if (materials[mi].double_sided != 0u) {
+        vertex_color[2u * v + 1u] = vec4f(illuminate(materials[mi].lit, p, -n, p, -n), 1.0);
     }
 }

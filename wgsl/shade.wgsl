@@ -87,7 +87,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let tri = ~key.x;
     let f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);
     let inst = vert_instance[f.x];
-    let m = materials[instances[inst].material];
+    let mi = instances[inst].material;
+    let shading = materials[mi].shading;
 
     let p0 = world_pos[f.x].xyz;
     let p1 = world_pos[f.y].xyz;
@@ -102,19 +103,20 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
 
     var face_n = normalize(cross(p1 - p0, p2 - p0)) * select(1.0, -1.0, instances[inst].mirrored != 0u);
     // A visible back face of a double-sided material is lit from its own side.
-    let flip = m.double_sided != 0u && dot(face_n, view_dir(pos)) < 0.0;
+    let flip = materials[mi].double_sided != 0u && dot(face_n, view_dir(pos)) < 0.0;
     let sgn = select(1.0, -1.0, flip);
     face_n = face_n * sgn;
 
     var n = face_n;
     var at = (p0 + p1 + p2) / 3.0;
-    if (m.shading != SHADING_FLAT) {
+    if (shading != SHADING_FLAT) {
         let ni = b.x * world_normal[f.x].xyz + b.y * world_normal[f.y].xyz + b.z * world_normal[f.z].xyz;
         n = select(face_n, normalize(ni) * sgn, dot(ni, ni) > 1e-20);
         at = pos;
     }
-    var mat = m;
+    var lit = materials[mi].lit;
 #ifdef DETAIL
+    let m = materials[mi];
     if (any(m.maps >= vec4i(0)) || m.relief_map >= 0) {
         let t0 = uvs[f.x];
         let t1 = uvs[f.y];
@@ -132,10 +134,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
             n = bump_normal(m.relief_map, m.detail.y, uv, n, tf);
         }
         if (m.maps.x >= 0) {
-            mat.color = vec4f(m.color.rgb * sample_texture(m.maps.x, uv, duvdx, duvdy).rgb, 1.0);
+            lit.color = vec4f(lit.color.rgb * sample_texture(m.maps.x, uv, duvdx, duvdy).rgb, 1.0);
         }
         if (m.maps.y >= 0) {
-            mat.ks = m.ks * sample_texture(m.maps.y, uv, duvdx, duvdy).r;
+            lit.ks = lit.ks * sample_texture(m.maps.y, uv, duvdx, duvdy).r;
         }
         if (m.maps.z >= 0 && tf.ok) {
             n = bump_normal(m.maps.z, m.detail.x, uv, n, tf);
@@ -145,8 +147,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         }
     }
 #endif
-    var radiance = illuminate(mat, at, n, pos, face_n);
-    if (m.shading == SHADING_GOURAUD) {
+    var radiance = illuminate(lit, at, n, pos, face_n);
+    if (shading == SHADING_GOURAUD) {
         let side = select(0u, 1u, flip);
         radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +
                    b.z * vertex_color[2u * f.z + side].rgb;

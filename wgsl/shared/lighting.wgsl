@@ -4,31 +4,40 @@
 // scaled by its shadow-map visibility and relief self-shadowing. Needs `lights`, `frame`,
 // `shadow_views`, `shadow_maps`, `textures` and `texels` declared by the including pass.
 
-// Light reaching point p from light l: unit direction towards the light and intensity.
+// Light reaching point p from light li: unit direction towards the light and intensity.
+// (Lights are read field by field: a CPU backend gathers every field of a struct copy.)
 struct Incident {
     dir: vec3f,
     intensity: vec3f,
 }
 
-fn incident(l: Light, p: vec3f) -> Incident {
-    if (l.kind == LIGHT_DIRECTIONAL) {
-        return Incident(-l.direction.xyz, l.color.rgb);
+// LOCAL_LIGHTS / SPOT_LIGHTS: the frame has point or spot lights (else their code, which a
+// SIMD backend would run for every light, is compiled out).
+fn incident(li: u32, p: vec3f) -> Incident {
+#ifndef LOCAL_LIGHTS
+    return Incident(-lights[li].direction.xyz, lights[li].color.rgb);
+#else
+    if (lights[li].kind == LIGHT_DIRECTIONAL) {
+        return Incident(-lights[li].direction.xyz, lights[li].color.rgb);
     }
-    let d = l.position.xyz - p;
+    let d = lights[li].position.xyz - p;
     let dist = max(length(d), 1e-20);
     let dir = d / dist;
-    var intensity = l.color.rgb;
-    if (l.params.w > 0.5) {
+    var intensity = lights[li].color.rgb;
+    if (lights[li].params.w > 0.5) {
         intensity = intensity / (dist * dist);
     }
-    if (l.kind == LIGHT_SPOT) {
-        let c = dot(-dir, l.direction.xyz);
+#ifdef SPOT_LIGHTS
+    if (lights[li].kind == LIGHT_SPOT) {
+        let c = dot(-dir, lights[li].direction.xyz);
         // A hard cone when inner == outer (smoothstep needs distinct edges).
-        let cone = select(smoothstep(l.params.y, l.params.x, c),
-                          select(0.0, 1.0, c >= l.params.y), l.params.x <= l.params.y);
-        intensity = intensity * cone * select(pow(max(c, 0.0), l.params.z), 1.0, l.params.z == 0.0);
+        let cone = select(smoothstep(lights[li].params.y, lights[li].params.x, c),
+                          select(0.0, 1.0, c >= lights[li].params.y), lights[li].params.x <= lights[li].params.y);
+        intensity = intensity * cone * select(pow(max(c, 0.0), lights[li].params.z), 1.0, lights[li].params.z == 0.0);
     }
+#endif
     return Incident(dir, intensity);
+#endif
 }
 
 // (V.R)^n, with 0^0 = 1 (WGSL leaves pow(0, 0) undefined).
@@ -46,12 +55,12 @@ fn view_dir(p: vec3f) -> vec3f {
 
 // Point s of area light l for stratified sample (i, j) of its n x n grid: a rectangle, or a
 // disc through Shirley's concentric (area-preserving) map of the square.
-fn area_sample(l: Light, i: u32, j: u32) -> vec3f {
-    let n = f32(l.params.w);
+fn area_sample(li: u32, i: u32, j: u32) -> vec3f {
+    let n = f32(lights[li].params.w);
     let u = vec2f((f32(i) + 0.5) / n, (f32(j) + 0.5) / n) * 2.0 - 1.0;
     var o: vec2f;
-    if (l.params.z < 0.5) {
-        o = u * l.params.xy;
+    if (lights[li].params.z < 0.5) {
+        o = u * lights[li].params.xy;
     } else if (all(u == vec2f(0.0))) {
         o = vec2f(0.0);    // the centre sample of an odd grid (the map below divides by u)
     } else {
@@ -64,26 +73,26 @@ fn area_sample(l: Light, i: u32, j: u32) -> vec3f {
             r = u.y;
             phi = 1.5707963267948966 - 0.7853981633974483 * (u.x / u.y);
         }
-        o = r * l.params.x * vec2f(cos(phi), sin(phi));
+        o = r * lights[li].params.x * vec2f(cos(phi), sin(phi));
     }
-    let t = l.axis.xyz;
-    let b = cross(l.direction.xyz, t);
-    return l.position.xyz + o.x * t + o.y * b;
+    let t = lights[li].axis.xyz;
+    let b = cross(lights[li].direction.xyz, t);
+    return lights[li].position.xyz + o.x * t + o.y * b;
 }
 
 // Diffuse + specular light from an area light, the light sampled as n^2 points: each is a
 // point light of intensity L cos(theta_emitter) (A / n^2) / d^2 (the integral of radiance L
 // over the emitter, by the midpoint rule on a stratified grid).
-fn area_light(m: Material, l: Light, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
-    let count = u32(l.params.w);
-    let weight = l.axis.w / f32(count * count);
+fn area_light(m: Lit, li: u32, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
+    let count = u32(lights[li].params.w);
+    let weight = lights[li].axis.w / f32(count * count);
     var c = vec3f(0.0);
     for (var j = 0u; j < count; j++) {
         for (var i = 0u; i < count; i++) {
-            let d = area_sample(l, i, j) - p;
+            let d = area_sample(li, i, j) - p;
             let dist2 = max(dot(d, d), 1e-20);
             let dir = d * inverseSqrt(dist2);
-            let emit = dot(-dir, l.direction.xyz);
+            let emit = dot(-dir, lights[li].direction.xyz);
             let ndl = dot(n, dir);
             if (emit <= 0.0 || ndl <= 0.0) {
                 continue;
@@ -93,16 +102,16 @@ fn area_light(m: Material, l: Light, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
             c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * (emit * weight / dist2);
         }
     }
-    return c * l.color.rgb;
+    return c * lights[li].color.rgb;
 }
 
 // The notes' vis(i): shadow maps (SHADOWS) and relief self-shadowing (DETAIL). A CPU SIMD
 // backend runs every branch some lane takes, so features a frame does not use are compiled
 // out by these defines rather than skipped at run time.
-fn light_visibility(l: Light, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
+fn light_visibility(li: u32, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     var vis = 1.0;
 #ifdef SHADOWS
-    vis *= shadow_visibility(l, ps, ng, to_light);
+    vis *= shadow_visibility(li, ps, ng, to_light);
 #endif
 #ifdef DETAIL
     vis *= relief_visibility(to_light);
@@ -113,25 +122,25 @@ fn light_visibility(l: Light, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
 // Linear radiance leaving point p with unit shading normal n towards the viewer. Shadows are
 // looked up at ps (the pixel's point; p itself except for flat shading's centroid) with
 // geometric normal ng, used to offset the lookup off the surface.
-fn illuminate(m: Material, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
+fn illuminate(m: Lit, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);
     var c = m.emission.rgb + m.ka * m.color.rgb * frame.ambient.rgb;
     for (var i = 0u; i < frame.num_lights; i++) {
 #ifdef AREA_LIGHTS
         if (lights[i].kind == LIGHT_AREA) {
             let to_light = normalize(lights[i].position.xyz - ps);
-            c += area_light(m, lights[i], p, n, v) * light_visibility(lights[i], ps, ng, to_light);
+            c += area_light(m, i, p, n, v) * light_visibility(i, ps, ng, to_light);
             continue;
         }
 #endif
-        let inc = incident(lights[i], p);
+        let inc = incident(i, p);
         let ndl = dot(n, inc.dir);
         if (ndl <= 0.0) {
             continue;
         }
         let r = 2.0 * ndl * n - inc.dir;
         let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
-        let vis = light_visibility(lights[i], ps, ng, inc.dir);
+        let vis = light_visibility(i, ps, ng, inc.dir);
         c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * inc.intensity * vis;
     }
     return c;

@@ -22,8 +22,8 @@ const SOFT_MAX_TEXELS: f32 = 64.0;
 // hide the light from the receiver (at distance d_r) sets the penumbra half-width
 // R (d_r - d_b) / d_b on the receiver, i.e. R (d_r - d_b) / (d_b d_r texel) texels, over
 // which the depth comparisons are averaged.
-fn soft_shadow(l: Light, v: ShadowView, st: vec2f, z: f32, d_r: f32) -> f32 {
-    let radius = length(l.params.xy) * select(1.0, 0.70710678, l.params.z > 0.5);
+fn soft_shadow(li: u32, v: ShadowView, st: vec2f, z: f32, d_r: f32) -> f32 {
+    let radius = length(lights[li].params.xy) * select(1.0, 0.70710678, lights[li].params.z > 0.5);
     let key = depth_key(max(z, 0.0));
     let search = min(radius / (d_r * v.texel.x), SOFT_MAX_TEXELS);
     var blockers = 0.0;
@@ -56,14 +56,14 @@ fn soft_shadow(l: Light, v: ShadowView, st: vec2f, z: f32, d_r: f32) -> f32 {
 }
 
 // Fraction of light l that reaches point p with geometric normal ng (0 = fully shadowed).
-fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
-    if (l.shadow.y == 0u) {
+fn shadow_visibility(li: u32, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
+    if (lights[li].shadow.y == 0u) {
         return 1.0;
     }
-    var k = l.shadow.x;
-    if (l.shadow.y == 6u) {
+    var k = lights[li].shadow.x;
+    if (lights[li].shadow.y == 6u) {
         // cube face of the major axis of the light -> point direction: +x -x +y -y +z -z
-        let d = p - l.position.xyz;
+        let d = p - lights[li].position.xyz;
         let a = abs(d);
         if (a.x >= a.y && a.x >= a.z) {
             k += select(1u, 0u, d.x > 0.0);
@@ -81,14 +81,14 @@ fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     // to the light): a tap r texels up a grazing slope would otherwise read the surface
     // itself as its occluder, while thin occluders lit head-on keep their full shadow.
     let slope = sqrt(max(0.0, 1.0 - dot(n, to_light) * dot(n, to_light)));
-    let offset = l.shadow_bias.x + select(0.5 * f32(max(l.shadow.z, 1u)) * slope, 0.0, l.kind == LIGHT_AREA);
-    let q = p + n * (texel * offset) + to_light * (texel * l.shadow_bias.y);
+    let offset = lights[li].shadow_bias.x + select(0.5 * f32(max(lights[li].shadow.z, 1u)) * slope, 0.0, lights[li].kind == LIGHT_AREA);
+    let q = p + n * (texel * offset) + to_light * (texel * lights[li].shadow_bias.y);
     let cq = v.view_proj * vec4f(q, 1.0);
     if (cq.w <= 0.0) {
         return 1.0;
     }
     var ndc = cq.xyz / cq.w;
-    if (l.shadow.y == 6u) {
+    if (lights[li].shadow.y == 6u) {
         // the offset point may step just across the cube face's edge: stay on the face
         ndc = vec3f(clamp(ndc.xy, vec2f(-1.0), vec2f(1.0)), ndc.z);
     }
@@ -97,12 +97,12 @@ fn shadow_visibility(l: Light, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     }
     let res = f32(v.map.y);
     let st = vec2f((ndc.x * 0.5 + 0.5) * res, (0.5 - ndc.y * 0.5) * res);
-    if (l.kind == LIGHT_AREA) {
-        return soft_shadow(l, v, st, ndc.z, cq.w);
+    if (lights[li].kind == LIGHT_AREA) {
+        return soft_shadow(li, v, st, ndc.z, cq.w);
     }
     let sx = i32(floor(st.x));
     let sy = i32(floor(st.y));
-    let kernel = i32(max(l.shadow.z, 1u));
+    let kernel = i32(max(lights[li].shadow.z, 1u));
     let half = (kernel - 1) / 2;
     let key = depth_key(max(ndc.z, 0.0));
     var lit = 0.0;

@@ -48,7 +48,9 @@ const SHADING_FLAT: u32 = 0u;
 const SHADING_GOURAUD: u32 = 1u;
 const SHADING_PHONG: u32 = 2u;
 
-struct Material {
+// The illumination model's coefficients: all that lighting reads of a material (kept apart
+// so that a pixel loads these 64 bytes, not the whole material).
+struct Lit {
     color: vec4f,           // linear base colour (K_D = kd * color, K_A = ka * color)
     specular: vec4f,        // linear specular colour (K_S = ks * specular)
     emission: vec4f,        // linear emitted intensity I_E
@@ -56,6 +58,10 @@ struct Material {
     kd: f32,
     ks: f32,
     shininess: f32,
+}
+
+struct Material {
+    lit: Lit,
     shading: u32,
     cull_back: u32,         // 1: back faces are culled in setup
     double_sided: u32,      // 1: back faces are lit with the flipped normal
