@@ -101,8 +101,8 @@ def test_non_finite_lights_and_materials_are_refused(renderer):
         renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
     with pytest.raises(ValueError):
         wr.Material(bump_strength=float("inf"))
-    with pytest.raises(ValueError, match="not implemented"):
-        wr.Material(displacement_mode="geometry")
+    with pytest.raises(ValueError, match="relief' or 'geometry"):
+        wr.Material(displacement_mode="bogus")
 
 
 def test_bad_renderer_arguments():

@@ -179,12 +179,14 @@ fn fs_main(v: Varyings, @builtin(front_facing) front: bool) -> @location(0) vec4
     let m = materials[v.material];
     let sgn = select(1.0, -1.0, m.double_sided != 0u && !front);
     let n = normalize(v.normal) * sgn;
-    return vec4f(linear_to_srgb(illuminate(m, v.world, n, v.world, n)), 1.0);
+    return vec4f(linear_to_srgb(illuminate(m.lit, v.world, n, v.world, n)), 1.0);
 }
 """
 
 
 def _render_shader_source() -> str:
+    # No defines: directional and ambient lights only, the variant wgraster compiles for the
+    # benchmark's scenes too (point / spot / area light code is compiled in only when used).
     return preprocess_source(_RENDER_WGSL)
 
 
