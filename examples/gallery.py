@@ -149,8 +149,32 @@ def relief():
                                      displacement_scale=0.08))
 
 
+def normal_map():
+    """Tangent-space normal map: a field of hemispherical dimples, as normals, on a flat quad."""
+    y, x = (np.indices((256, 256)) + 0.5) / 256
+    u, v = (x * 8) % 1 - 0.5, (y * 8) % 1 - 0.5
+    r2 = np.clip((u * u + v * v) / 0.16, 0, 1)
+    n = np.stack([u * (r2 < 1), -v * (r2 < 1), np.ones_like(u)], -1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return textured_quad(wr.Material(color=(0.6, 0.7, 0.9), ks=0.6, shininess=64,
+                                     normal_map=wr.Texture((n + 1) / 2, srgb=False)))
+
+
+def displacement():
+    """Geometric displacement: the quad is tessellated and its vertices moved before visibility
+    (true silhouettes and shadows)."""
+    y, x = (np.indices((128, 128)) + 0.5) / 128
+    h = 0.5 + 0.5 * np.sin(2 * np.pi * 3 * x) * np.sin(2 * np.pi * 3 * y)
+    scene, cam = textured_quad(wr.Material(color=(0.8, 0.6, 0.4), ks=0.2,
+                                           displacement_map=wr.Texture(h, srgb=False),
+                                           displacement_mode="geometry", displacement_scale=0.25,
+                                           tessellation=48))
+    scene.lights[1].shadow = wr.Shadow(resolution=1024)
+    return scene, cam
+
+
 TOPICS = [transforms, camera_cop_vrp, clipping, zbuffer, culling, lights, shading_modes, shadows,
-          textures, bump, relief]
+          textures, bump, normal_map, relief, displacement]
 
 
 def main(out_dir: str = "gallery") -> None:
