@@ -155,7 +155,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
         Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
         Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"),
-        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS), Bind("clip"),
+        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS),
         *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels")),),
         (-(-width // 8), -(-height // 8), 1)))
     return steps
