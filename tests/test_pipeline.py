@@ -246,3 +246,26 @@ def test_empty_scene_renders_background(renderer):
     f = renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=8))
     assert (f.color == (255, 128, 0, 255)).all()
     assert np.isinf(f.depth).all() and (f.triangle_id == -1).all() and (f.normal == 0).all()
+
+
+def test_clip_list_overflow_grows_and_reruns():
+    """Thousands of triangles crossing the near plane overflow the initial clip list: the
+    renderer must grow it and re-run, and the result must match the reference (float64
+    clipping there, so a few edge pixels may differ)."""
+    rng = np.random.default_rng(12)
+    n = 3000
+    cam = wr.Camera.look_at(eye=(0, 0, 0), target=(0, 0, -1), fov_y=60, width=96, height=96, near=0.5, far=50)
+    a = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]            # in front
+    b = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]
+    c = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(0.5, 2, n)]          # behind the eye
+    tris = np.stack([a, b, c], 1)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(tris.reshape(-1, 3), np.arange(3 * n).reshape(-1, 3)),
+              material=wr.Material(double_sided=True))
+    with wr.Renderer() as r:
+        got = r.render(scene, cam, outputs=("triangle_id",)).triangle_id
+        assert r.retries >= 1 and r.clip_capacity >= n
+    p = np.c_[tris.reshape(-1, 3), np.ones(3 * n)] @ (cam.projection_matrix @ cam.view_matrix).T
+    ref = rasterize(p.reshape(n, 3, 4).astype(np.float32), 96, 96)
+    assert (got >= 0).mean() > 0.5
+    assert np.mean(got != ref.ids) < 0.01

@@ -18,7 +18,7 @@ SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 STATUS_WORDS = 8
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
-STATUS_NONFINITE = 5
+STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 5, 6, 7
 TILE = 16              # must match TILE in types.wgsl
 GUARD_PX = 16384.0     # guard band half-extent in pixels around the image centre
 
@@ -34,7 +34,7 @@ def pack_rgba8(rgba) -> int:
 
 
 def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
-               record_capacity: int, list_capacity: int, num_vertices: int) -> np.ndarray:
+               record_capacity: int, list_capacity: int, num_vertices: int, clip_capacity: int = 0) -> np.ndarray:
     """struct Frame as 64 uint32 words."""
     w = np.zeros(FRAME_BYTES // 4, dtype=np.uint32)
     f = w.view(np.float32)
@@ -60,6 +60,7 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     w[56] = pack_rgba8(background)
     w[57] = tiles_x * tiles_y
     w[58] = num_vertices
+    w[59] = clip_capacity
     if not np.all(np.isfinite(f[:48])):
         raise ValueError("camera or ambient light values must be finite")
     return w

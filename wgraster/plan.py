@@ -6,7 +6,7 @@ file top to bottom is reading the pipeline:
     [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
     [light_vertices] -> raster -> shade
     where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
-    bin_scan, bin_scatter, raster_tile]
+    clip (the triangles setup put on the clip list), bin_scan, bin_scatter, raster_tile]
 
 Without 64-bit atomics the chunk loop runs twice (PHASE_DEPTH, then PHASE_ID).
 """
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_RECORDS
+from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, bin_scatter)
 MAX_GROUPS = 65535
@@ -87,18 +87,24 @@ def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: in
 
 
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
-            label: str) -> list[Step]:
-    """Setup, binning and tile raster of every chunk of triangles into one visibility target."""
+            label: str, clip_capacity: int) -> list[Step]:
+    """Setup, clipping, binning and tile raster of every chunk of triangles into one
+    visibility target."""
     steps: list[Step] = []
     for i, (_, count) in enumerate(chunks):
         steps += [
             Clear("status", 4 * STATUS_RECORDS, 4),
+            Clear("status", 4 * STATUS_CLIP, 4),
             Clear("tile_count"),
             Clear("tile_fill"),
             Dispatch("setup", defines, ((
                 frame, Bind("chunk", i * CHUNK_STRIDE, 16), Bind("faces"), Bind("vert_instance"),
                 Bind("instances"), Bind("materials"), Bind(clip), Bind("records"), Bind("tile_count"),
-                Bind("status")), (vis,)), linear_grid(count), label=label + "setup"),
+                Bind("status"), Bind("clip_list")), (vis,)), linear_grid(count), label=label + "setup"),
+            Dispatch("clip", defines, ((
+                frame, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
+                Bind(clip), Bind("records"), Bind("tile_count"), Bind("status"), Bind("clip_list")),
+                (vis,)), linear_grid(clip_capacity), label=label + "clip"),
             Dispatch("bin_scan", frozenset(), ((
                 frame, Bind("tile_count"), Bind("tile_offset"), Bind("tile_queue"), Bind("status"),
                 Bind("dispatch")),), (1, 1, 1), label=label + "bin_scan"),
@@ -115,7 +121,8 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
-               shadows: list[ShadowMap], features: frozenset[str], generated: int) -> list[Step]:
+               shadows: list[ShadowMap], features: frozenset[str], generated: int,
+               clip_capacity: int) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
@@ -123,7 +130,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
     ``SPOT_LIGHTS``, ``DETAIL``); shading
     passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
-    ``generated``: vertices the tessellate pass computes (geometric displacement) first."""
+    ``generated``: vertices the tessellate pass computes (geometric displacement) first.
+    ``clip_capacity``: entries of the clip list (the clip pass runs one thread per entry)."""
     lighting = features | ({"SHADOWS"} if shadows else set())
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
@@ -140,7 +148,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices,
                                     "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
-            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ")
+            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
+                             clip_capacity)
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
@@ -149,13 +158,13 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
-        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "")
+        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", clip_capacity)
     shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs) | lighting
     steps.append(Dispatch("shade", shade_defines, ((
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
         Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
         Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"),
-        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS),
+        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS), Bind("clip"),
         *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels")),),
         (-(-width // 8), -(-height // 8), 1)))
     return steps

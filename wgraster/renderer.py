@@ -54,6 +54,7 @@ class Renderer:
         self.chunk_triangles = int(chunk_triangles)
         self.record_capacity = 1 << 12
         self.list_capacity = 1 << 14
+        self.clip_capacity = 1 << 10
         self.max_binding = int(self.device.limits["max-storage-buffer-binding-size"])
         self.retries = 0            # frames re-run after an overflow (tests read this)
         self.uploads = 0            # geometry uploads (tests read this)
@@ -200,7 +201,8 @@ class Renderer:
             models.append(m)
         def frame_words(cam: Camera) -> np.ndarray:
             return pk.pack_frame(cam, scene.lights, scene.background, self.small_dim,
-                                 self.record_capacity, self.list_capacity, self._num_vertices)
+                                 self.record_capacity, self.list_capacity, self._num_vertices,
+                                 self.clip_capacity)
 
         self._upload("frame", frame_words(camera))
         self._upload("chunk", pk.pack_chunks(chunks))
@@ -263,6 +265,7 @@ class Renderer:
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
         self._buffer("tile_list", self.list_capacity * 4)
+        self._buffer("clip_list", self.clip_capacity * 4)
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
@@ -399,7 +402,7 @@ class Renderer:
                 ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud, maps, features, self._num_generated)
+                               gouraud, maps, features, self._num_generated, self.clip_capacity)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:
@@ -408,16 +411,19 @@ class Renderer:
                     "coordinates (check transforms and camera)")
             if status[pk.STATUS_FLAGS] == 0:
                 break
-            self._grow(int(status[pk.STATUS_RECORDS_MAX]), int(status[pk.STATUS_LIST_MAX]))
+            self._grow(int(status[pk.STATUS_RECORDS_MAX]), int(status[pk.STATUS_LIST_MAX]),
+                       int(status[pk.STATUS_CLIP_MAX]))
         timings["total"] = (time.perf_counter() - t_start) * 1e3
         return self._frame(camera, outputs, data, timings)
 
-    def _grow(self, records: int, entries: int) -> None:
-        """After an overflow: enlarge the record / tile-list buffers to what the frame needed,
-        or split the triangles into smaller chunks when that would pass the binding limit."""
+    def _grow(self, records: int, entries: int, clipped: int) -> None:
+        """After an overflow: enlarge the record / tile-list / clip-list buffers to what the
+        frame needed, or split the triangles into smaller chunks when that would pass the
+        binding limit."""
         self.retries += 1
         max_records = self.max_binding // pk.RECORD_BYTES
         max_entries = self.max_binding // 4
+        self.clip_capacity = min(max_entries, max(self.clip_capacity, int(clipped * 1.25) + 64))
         if records > max_records or entries > max_entries:
             if self.chunk_triangles == 1:
                 raise RuntimeError("a single triangle overflows the tile lists")

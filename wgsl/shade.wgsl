@@ -6,7 +6,7 @@
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
 // Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color, shadow_views, shadow_maps, uvs, textures, texels.
+//        world_normal, vertex_color, clip, shadow_views, shadow_maps, uvs, textures, texels.
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
 //   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
 //   barycentrics at the neighbouring pixel centres.
@@ -37,11 +37,12 @@
 @group(0) @binding(12) var<storage, read_write> out_depth: array<f32>;
 @group(0) @binding(13) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(14) var<storage, read_write> out_ids: array<vec2i>;
-@group(0) @binding(15) var<storage, read> shadow_views: array<ShadowView>;
-@group(0) @binding(16) var<storage, read> shadow_maps: array<u32>;
-@group(0) @binding(17) var<storage, read> uvs: array<vec2f>;
-@group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
-@group(0) @binding(19) var<storage, read> texels: array<vec4f>;
+@group(0) @binding(15) var<storage, read> clip: array<vec4f>;
+@group(0) @binding(16) var<storage, read> shadow_views: array<ShadowView>;
+@group(0) @binding(17) var<storage, read> shadow_maps: array<u32>;
+@group(0) @binding(18) var<storage, read> uvs: array<vec2f>;
+@group(0) @binding(19) var<storage, read> textures: array<TextureInfo>;
+@group(0) @binding(20) var<storage, read> texels: array<vec4f>;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
@@ -94,10 +95,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let p2 = world_pos[f.z].xyz;
     let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
                     1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
-    // recomputed: three matrix products cost less than three more per-pixel gathers
-    let c0 = frame.view_proj * vec4f(p0, 1.0);
-    let c1 = frame.view_proj * vec4f(p1, 1.0);
-    let c2 = frame.view_proj * vec4f(p2, 1.0);
+    let c0 = clip[f.x];
+    let c1 = clip[f.y];
+    let c2 = clip[f.z];
     let b = barycentrics(c0, c1, c2, ndc);
     let pos = b.x * p0 + b.y * p1 + b.z * p2;
 

@@ -19,7 +19,7 @@ struct Frame {
     background: u32,        // packed sRGB rgba8 of the background
     num_tiles: u32,
     num_vertices: u32,
-    _pad1: u32,
+    clip_capacity: u32,     // capacity of the clip list (triangles that need clipping)
 }
 
 // Per-chunk constants: setup runs over triangles [start, start + count).
@@ -126,14 +126,17 @@ struct RasterTri {
 }
 
 // status[] words written by setup / bin_scan and read back by the host.
-const STATUS_FLAGS: u32 = 0u;        // bit 0: records overflowed, bit 1: tile lists overflowed
+const STATUS_FLAGS: u32 = 0u;        // bits: records, tile lists, clip list overflowed
 const STATUS_RECORDS: u32 = 1u;      // records allocated in this chunk (reset per chunk)
 const STATUS_RECORDS_MAX: u32 = 2u;  // most records any chunk needed
 const STATUS_LIST_MAX: u32 = 3u;     // most tile-list entries any chunk needed
 const STATUS_TILES: u32 = 4u;        // non-empty tiles in this chunk (raster_tile workgroups)
 const STATUS_NONFINITE: u32 = 5u;    // triangles skipped for NaN / inf clip coordinates
+const STATUS_CLIP: u32 = 6u;         // triangles on the clip list in this chunk (reset per chunk)
+const STATUS_CLIP_MAX: u32 = 7u;     // most clip-list entries any chunk needed
 const STATUS_WORDS: u32 = 8u;
 const FAIL_RECORDS: u32 = 1u;
 const FAIL_LIST: u32 = 2u;
+const FAIL_CLIP: u32 = 4u;
 
 const TILE: u32 = 16u;               // tile edge in pixels (raster_tile workgroup is TILE x TILE)

@@ -1,0 +1,90 @@
+// Everything after clipping, shared by setup and clip: snap a triangle to 1/256 px, cull
+// it (back face, zero area, no pixel centre), and route it by size: small ones are
+// rasterized by the calling thread into the visibility buffer, larger ones get a RasterTri
+// record (bump-allocated, overflow flagged) and are counted into the tiles they touch.
+// Needs `frame`, `records`, `tile_count`, `status` and the visibility buffer (vis.wgsl).
+
+// One thread walks the pixel bbox of a small (narrow) triangle with 32-bit edge functions.
+fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32) {
+    let b0 = i32(edge_bias(v1, v2));
+    let b1 = i32(edge_bias(v2, v0));
+    let b2 = i32(edge_bias(v0, v1));
+    let ikey = ~id;
+    let width = i32(frame.size.x);
+    for (var y = bb.y; y <= bb.w; y++) {
+        for (var x = bb.x; x <= bb.z; x++) {
+            let p = pixel_centre(x, y);
+            let e0 = edge32(v1, v2, p);
+            let e1 = edge32(v2, v0, p);
+            let e2 = edge32(v0, v1, p);
+            if (e0 >= b0 && e1 >= b1 && e2 >= b2) {
+                let d = depth_at(f32(e1), f32(e2), z);
+                if (d <= 1.0) {
+                    vis_write(u32(y * width + x), depth_key(d), ikey);
+                }
+            }
+        }
+    }
+}
+
+fn bin_large(t: RasterTri) {
+    let r = atomicAdd(&status[STATUS_RECORDS], 1u);
+    atomicMax(&status[STATUS_RECORDS_MAX], r + 1u);
+    if (r >= frame.record_capacity) {
+        atomicOr(&status[STATUS_FLAGS], FAIL_RECORDS);
+        return;
+    }
+    records[r] = t;
+    let tb = tile_range(t.bbox);
+    for (var ty = tb.y; ty <= tb.w; ty++) {
+        for (var tx = tb.x; tx <= tb.z; tx++) {
+            if (tile_overlaps(t, tx, ty)) {
+                atomicAdd(&tile_count[u32(ty) * frame.tiles.x + u32(tx)], 1u);
+            }
+        }
+    }
+}
+
+// Snap, cull, bound and route one (possibly clipped) triangle.
+fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: bool) {
+    var v0 = snap(c0.xy / c0.w, frame.size);
+    var v1 = snap(c1.xy / c1.w, frame.size);
+    var v2 = snap(c2.xy / c2.w, frame.size);
+    var z = vec3f(c0.z / c0.w, c1.z / c1.w, c2.z / c2.w);
+    var area = edge(v0, v1, v2);
+    if (area == 0li) {
+        return;
+    }
+    // area < 0 is counter-clockwise in NDC: a front face (the other way round when the
+    // instance's transform mirrors it).
+    if ((area > 0li) != mirrored && cull_back) {
+        return;
+    }
+    if (area < 0li) {
+        let tv = v1;
+        v1 = v2;
+        v2 = tv;
+        z = z.xzy;
+        area = -area;
+    }
+    let lo = min(min(v0, v1), v2);
+    let hi = max(max(v0, v1), v2);
+    // Pixel centres inside [lo, hi]: x*256 + 128 in range.
+    let pmin = max((lo + vec2i(127)) >> vec2u(8u), vec2i(0));
+    let pmax = min((hi - vec2i(128)) >> vec2u(8u), vec2i(frame.size) - vec2i(1));
+    if (pmin.x > pmax.x || pmin.y > pmax.y) {
+        return;
+    }
+    let bb = vec4i(pmin, pmax);
+    let zz = vec4f(z, 1.0 / f32(area));
+    let ext = pmax - pmin;
+    // The pixel bbox is clipped to the screen, so also require narrow vertices: edge32 must
+    // be exact (a huge triangle poking into a corner has a small clipped bbox).
+    let span = hi - lo;
+    if (ext.x < frame.small_dim && ext.y < frame.small_dim && max(span.x, span.y) <= NARROW_EXTENT) {
+        rasterize_small(v0, v1, v2, zz, bb, id);
+    } else {
+        bin_large(RasterTri(v0, v1, v2, id, 0u, zz, bb));
+    }
+}
+
