@@ -171,8 +171,6 @@ class Renderer:
         self._upload("tess_params", np.array([plain_v, gen_v, 0, 0], np.uint32))
         for name in ("world_pos", "world_normal", "clip"):
             self._buffer(name, nv * 16, exact=True)
-        self._check_binding("Gouraud vertex colours", nv * 32)
-        self._buffer("vertex_color", nv * 32, exact=True)
         self._geometry_key = key
         self._num_vertices, self._num_triangles, self._num_generated = nv, nt, gen_v
         self.uploads += 1
@@ -269,7 +267,7 @@ class Renderer:
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
-                     "world_normal", "clip", "vertex_color", "uvs", "textures", "texels", "tess_rows",
+                     "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):
             self._buffer(name, 16)
 
@@ -395,6 +393,11 @@ class Renderer:
             maps = self._upload_frame(scene, camera, tri_offsets, chunks, views)
             mats = [n.material for n in scene.nodes if n.mesh is not None]
             gouraud = any(m.shading == "gouraud" for m in mats)
+            if gouraud:
+                self._check_binding("Gouraud vertex colours", self._num_vertices * 32)
+                self._buffer("vertex_color", self._num_vertices * 32, exact=True)
+            else:
+                self._release("vertex_color")
             features = frozenset(
                 ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in scene.lights) else set()) |
                 ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in scene.lights)

@@ -1,0 +1,45 @@
+"""Limits: ten million triangles at 1080p render completely (several setup chunks, buffers
+close to the storage-binding limit), checked against the grid's analytic coverage."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import ndc_camera
+
+import wgraster as wr
+
+W, H = 1920, 1080
+
+
+def test_ten_million_triangles_at_1080p(renderer):
+    nx, ny = 2500, 2000                      # 2 * nx * ny = 10,000,000 triangles
+    x0, x1, y0, y1 = 20.3, 1900.7, 10.6, 1070.2   # screen rectangle, edges off pixel centres
+    xs = np.linspace(x0, x1, nx + 1)
+    ys = np.linspace(y0, y1, ny + 1)
+    gx, gy = np.meshgrid(2 * xs / W - 1, 1 - 2 * ys / H)
+    pos = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.5)], 1)
+    idx = np.arange((nx + 1) * (ny + 1), dtype=np.int64).reshape(ny + 1, nx + 1)
+    a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]
+    faces = np.stack([np.stack([a, d, c], -1), np.stack([a, c, b], -1)], 2).reshape(-1, 3)
+    assert len(faces) == 10_000_000
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(pos, faces, normals=np.tile([0.0, 0.0, 1.0], (len(pos), 1))),
+              material=wr.Material(double_sided=True))
+    ids = renderer.render(scene, ndc_camera(W, H), outputs=("triangle_id",)).triangle_id
+    assert renderer.chunk_triangles < len(faces)     # really several setup chunks
+    px, py = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
+    inside = (px > x0 + 0.01) & (px < x1 - 0.01) & (py > y0 + 0.01) & (py < y1 - 0.01)
+    outside = (px < x0 - 0.01) | (px > x1 + 0.01) | (py < y0 - 0.01) | (py > y1 + 0.01)
+    assert (ids[inside] >= 0).all(), "holes: triangles were dropped"
+    assert (ids[outside] == -1).all()
+    # the analytic owner of each pixel centre: its grid cell, then the half across the diagonal
+    fx = (px - x0) / (x1 - x0) * nx
+    fy = (py - y0) / (y1 - y0) * ny
+    i, j = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+    upper = (fx - i) > (fy - j)               # above the a-c diagonal: triangle (a, c, b)
+    want = 2 * (j * nx + i) + upper
+    # away from the cell's edges and diagonal, where snapping to 1/256 px may move the owner
+    u, v = fx - i, fy - j
+    margin = 0.02
+    sure = inside & (np.abs(u - v) > margin) & (np.minimum(u, 1 - u) > margin) & (np.minimum(v, 1 - v) > margin)
+    assert sure.sum() > 1_000_000 and np.array_equal(ids[sure], want[sure])
