@@ -4,6 +4,7 @@ silhouettes, a watertight surface, and shadows that follow the displaced shape."
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 
 import wgraster as wr
@@ -46,7 +47,8 @@ def test_silhouette_rises_by_the_displacement(renderer):
     assert hit.sum() > 5 * flat_hit.sum()   # the flat quad is a sliver edge-on
 
 
-def test_displaced_sphere_is_watertight_and_grows(renderer):
+@pytest.mark.parametrize("level", [5, 7])
+def test_displaced_sphere_is_watertight_and_grows(renderer, level):
     """Uniform height 1 and scale 0.1 turn the unit sphere into one of radius 1.1: the hit mask
     is the analytic disc (away from its rim) with no holes."""
     ico = trimesh.creation.icosphere(subdivisions=3)
@@ -55,7 +57,7 @@ def test_displaced_sphere_is_watertight_and_grows(renderer):
     mesh = wr.Mesh.from_arrays(v, ico.faces, normals=v, uvs=uv)
     scene = wr.Scene()
     scene.add(mesh, material=wr.Material(displacement_map=wr.Texture(np.ones((4, 4)), srgb=False),
-                                         displacement_mode="geometry", displacement_scale=0.1, tessellation=6))
+                                         displacement_mode="geometry", displacement_scale=0.1, tessellation=level))
     cam = wr.Camera.orthographic_look_at(eye=(0, 0, 5), height_extent=3.0, width=240, height=240, near=1, far=10)
     f = renderer.render(scene, cam, outputs=("instance_id", "triangle_id"))
     c = (np.arange(240) + 0.5) / 80 - 1.5

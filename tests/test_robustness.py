@@ -110,3 +110,30 @@ def test_bad_renderer_arguments():
         wr.Renderer(small_dim=500)
     with pytest.raises(ValueError, match="chunk_triangles"):
         wr.Renderer(chunk_triangles=0)
+
+
+@pytest.mark.parametrize("shape", [(3, 5), (1023, 17), (1, 9), (64, 64)])
+def test_mip_chain_is_a_box_filter_of_the_whole_image(shape):
+    """Every level keeps the image's mean (odd rows and columns are not dropped) and halves
+    with floor, as the shader's level sizes assume."""
+    img = np.random.default_rng(0).uniform(size=shape + (3,))
+    t = wr.Texture(img, srgb=False)
+    for k, level in enumerate(t.levels):
+        assert level.shape[:2] == (max(1, shape[0] >> k), max(1, shape[1] >> k))
+        np.testing.assert_allclose(level[..., :3].mean((0, 1)), img.mean((0, 1)), rtol=1e-5)
+    assert t.levels[-1].shape[:2] == (1, 1)
+    row = wr.Texture(np.array([[0.0, 0.5, 1.0]]), srgb=False)
+    np.testing.assert_allclose(row.levels[1][0, 0, 0], 0.5, rtol=1e-6)
+
+
+def test_area_light_and_displacement_inputs_are_checked(renderer):
+    with pytest.raises(ValueError, match="whole number"):
+        wr.AreaLight(samples=2.5)
+    with pytest.raises(ValueError, match="diameter"):
+        wr.AreaLight(shape="disc", size=(1.0, 2.0))
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()),
+              material=wr.Material(displacement_map=wr.Texture(np.ones((4, 4)), srgb=False),
+                                   displacement_mode="geometry"))
+    with pytest.raises(ValueError, match="uvs"):
+        renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))

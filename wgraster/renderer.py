@@ -149,6 +149,8 @@ class Renderer:
             m = n.mesh
             k = len(m.positions)
             if lv:
+                if m.uvs is None:
+                    raise ValueError(f"node {n.name or '?'}: geometric displacement needs the mesh's uvs")
                 r, f = tessellate(m.faces, lv, src, g)
                 rows.append(r)
                 sources.append(np.concatenate([m.positions, m.uvs[:, :1], m.normals, m.uvs[:, 1:]], 1))

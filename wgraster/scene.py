@@ -323,7 +323,10 @@ class AreaLight:
         self.direction = _unit(self.direction, "direction")
         if self.shape not in ("rect", "disc"):
             raise ValueError("shape must be 'rect' or 'disc'")
-        size = np.broadcast_to(np.asarray(self.size, dtype=np.float64), (2,))
+        size = np.asarray(self.size, dtype=np.float64).reshape(-1)
+        if self.shape == "disc" and size.size != 1:
+            raise ValueError("a disc light's size is one number (its diameter)")
+        size = np.broadcast_to(size, (2,))
         if not np.all(np.isfinite(size) & (size > 0)):
             raise ValueError("area light size must be positive")
         self.size = tuple(size) if self.shape == "rect" else float(size[0])
@@ -332,8 +335,9 @@ class AreaLight:
         if np.linalg.norm(t) < 1e-9:
             raise ValueError("tangent must not be parallel to direction")
         self.tangent = _unit(t, "tangent")
-        if not 1 <= self.samples <= 32:
-            raise ValueError("samples (per side) must be in 1..32")
+        if int(self.samples) != self.samples or not 1 <= self.samples <= 32:
+            raise ValueError("samples (per side) must be a whole number in 1..32")
+        self.samples = int(self.samples)
         self.shadow = _shadow(self.shadow)
 
     @property

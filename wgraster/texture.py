@@ -20,21 +20,34 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
+def _box_weights(n: int) -> np.ndarray:
+    """(m, n) weights taking n texels to m = max(1, n // 2): output i averages the input span
+    [i n / m, (i + 1) n / m), partial texels by their overlap (2 x 2 boxes for even sizes, a
+    3-texel footprint for odd ones), so every level covers the whole image."""
+    m = max(1, n // 2)
+    edges = np.arange(m + 1) * (n / m)
+    lo, hi = edges[:-1, None], edges[1:, None]
+    k = np.arange(n)[None, :]
+    overlap = np.clip(np.minimum(hi, k + 1) - np.maximum(lo, k), 0, None)
+    return overlap / overlap.sum(1, keepdims=True)
+
+
 def _downsample(img: np.ndarray) -> np.ndarray:
-    """Next mip level: the 2 x 2 box average (an odd last row or column is dropped)."""
+    """Next mip level, box-filtered in linear space; sizes halve with floor (as the shader's
+    level_size), at least 1."""
     h, w = img.shape[:2]
-    if h > 1:
-        img = (img[0:h // 2 * 2:2] + img[1:h // 2 * 2:2]) / 2
-    if w > 1:
-        img = (img[:, 0:w // 2 * 2:2] + img[:, 1:w // 2 * 2:2]) / 2
-    return img
+    img = np.einsum("ih,hwc->iwc", _box_weights(h), img) if h > 1 else img
+    return np.einsum("jw,hwc->hjc", _box_weights(w), img) if w > 1 else img
 
 
 class Texture:
     """An image used by a material. ``srgb=True`` for colour images (decoded from sRGB to
     linear), ``False`` for data maps (heights, normals, specular strength). ``wrap``:
     repeat / clamp / mirror; ``filter``: nearest / bilinear / trilinear (mipmapped, level
-    from the pixel's analytic uv derivatives). Row 0 of the image is the top, i.e. v = 1."""
+    from the pixel's analytic uv derivatives). Row 0 of the image is the top, i.e. v = 1.
+    Texels are stored as linear RGBA float32 (16 bytes each, plus a third for the mips): the
+    scene's textures must fit one storage binding (128 MiB on lavapipe, about 2,400^2 texels
+    with mips). Call ``touch()`` after changing ``levels`` in place."""
 
     def __init__(self, image: ArrayLike | str | os.PathLike, srgb: bool = True,
                  wrap: Literal["repeat", "clamp", "mirror"] = "repeat",
@@ -73,6 +86,10 @@ class Texture:
         if filter == "trilinear":
             while max(self.levels[-1].shape[:2]) > 1:
                 self.levels.append(_downsample(self.levels[-1].astype(np.float64)).astype(np.float32))
+        self.version = next(_versions)
+
+    def touch(self) -> None:
+        """Mark the texels as edited so the renderer uploads them again."""
         self.version = next(_versions)
 
     @property

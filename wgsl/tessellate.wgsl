@@ -2,9 +2,12 @@
 // visibility is determined"). One thread per generated vertex of a displaced mesh: its point
 // on the parent triangle's barycentric grid, moved along the interpolated normal by
 // displacement_scale * height(uv); its normal is that of the displaced surface (Blinn's
-// formula with B = the displacement). Points on a parent edge are interpolated from the
-// edge's lower-indexed vertex, so neighbouring parents produce bit-identical points and the
-// displaced surface stays watertight. Runs before transform, in model space.
+// formula with B = the displacement, in the parent face's tangent frame, so normals can
+// differ slightly across parent edges). Points on a parent edge are interpolated from the
+// edge's lower-indexed vertex in integer steps, so neighbouring parents that share the edge's
+// vertices produce bit-identical points and the displaced surface stays watertight (faces
+// split at uv seams or hard edges do not share them, and can open there). Runs before
+// transform, in model space.
 // Reads: tess_rows, tess_source, vert_instance, instances, materials, textures, texels.
 // Writes: positions, normals, uvs (the generated range, from first_generated on).
 #import types
@@ -36,16 +39,18 @@ struct TessParams {
 @group(0) @binding(9) var<storage, read_write> normals: array<vec4f>;
 @group(0) @binding(10) var<storage, read_write> uvs: array<vec2f>;
 
-// Point at fraction t of the way along edge (a, b), from the lower source index.
-fn edge_point(a: u32, b: u32, t: f32) -> TessVertex {
+// Grid point k of level segments along edge (a, b), counted from the lower source index in
+// integers, so that both faces sharing the edge compute it bit for bit alike.
+fn edge_point(a: u32, b: u32, k: u32, level: u32) -> TessVertex {
     var lo = a;
     var hi = b;
-    var s = t;
+    var kk = k;
     if (b < a) {
         lo = b;
         hi = a;
-        s = 1.0 - t;
+        kk = level - k;
     }
+    let s = f32(kk) / f32(level);
     let x = tess_source[lo];
     let y = tess_source[hi];
     return TessVertex(x.p + (y.p - x.p) * s, x.n + (y.n - x.n) * s);
@@ -71,11 +76,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     } else if (j == level) {
         v = tess_source[row.z];
     } else if (j == 0u) {
-        v = edge_point(row.x, row.y, w.y);
+        v = edge_point(row.x, row.y, i, level);
     } else if (i == 0u) {
-        v = edge_point(row.x, row.z, w.z);
+        v = edge_point(row.x, row.z, j, level);
     } else if (i + j == level) {
-        v = edge_point(row.y, row.z, w.z);
+        v = edge_point(row.y, row.z, j, level);
     } else {
         let a = tess_source[row.x];
         let b = tess_source[row.y];
@@ -85,10 +90,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let out = params.first_generated + k;
     let m = materials[instances[vert_instance[out]].material];
     let uv = vec2f(v.p.w, v.n.w);
-    let n = normalize(v.n.xyz);
     let a = tess_source[row.x];
     let b = tess_source[row.y];
     let c = tess_source[row.z];
+    // the face normal where the vertex normals cancel out
+    let face = normalize(cross(b.p.xyz - a.p.xyz, c.p.xyz - a.p.xyz));
+    let n = select(face, normalize(v.n.xyz), dot(v.n.xyz, v.n.xyz) > 1e-20);
     let frame = tangent_frame(a.p.xyz, b.p.xyz, c.p.xyz, vec2f(a.p.w, a.n.w), vec2f(b.p.w, b.n.w),
                               vec2f(c.p.w, c.n.w));
     positions[out] = vec4f(v.p.xyz + n * (m.detail.y * height(m.displace_map, uv)), 1.0);

@@ -1,6 +1,6 @@
 // Shadow-map lookup: the notes' visibility term vis(i). The point is moved off the surface by
-// `normal offset` (+ the PCF kernel's radius) texels along the geometric normal (on the
-// light's side) and `light offset` texels towards the light, then compared with the stored depth of the nearest occluder;
+// `normal offset` (+ half the PCF kernel width times the slope, except for area lights)
+// texels along the geometric normal (on the light's side) and `light offset` texels towards the light, then compared with the stored depth of the nearest occluder;
 // PCF averages the comparison over a kernel of texels. Needs `shadow_views` and
 // `shadow_maps` declared by the including pass.
 
