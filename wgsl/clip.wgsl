@@ -60,22 +60,15 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         return;
     }
     let t = clip_list[i];
-    let f = vec3u(faces[3u * t], faces[3u * t + 1u], faces[3u * t + 2u]);
-    let inst = vert_instance[f.x];
-    let mirrored = instances[inst].mirrored != 0u;
-#ifdef DEPTH_ONLY
-    let cull_back = false;
-#else
-    let cull_back = materials[instances[inst].material].cull_back != 0u;
-#endif
-    poly[0] = clip[f.x];
-    poly[1] = clip[f.y];
-    poly[2] = clip[f.z];
+    let tri = triangle_input(t);
+    poly[0] = clip[tri.f.x];
+    poly[1] = clip[tri.f.y];
+    poly[2] = clip[tri.f.z];
     var n = 3u;
     for (var k = 0u; k < NUM_CLIP_PLANES && n >= 3u; k++) {
         n = clip_poly(n, k);
     }
     for (var j = 2u; j < n; j++) {
-        emit(poly[0], poly[j - 1u], poly[j], t, cull_back, mirrored);
+        emit(poly[0], poly[j - 1u], poly[j], t, tri.cull_back, tri.mirrored);
     }
 }

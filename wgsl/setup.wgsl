@@ -32,15 +32,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         return;
     }
     let t = chunk.start + i;
-    let f = vec3u(faces[3u * t], faces[3u * t + 1u], faces[3u * t + 2u]);
-    let inst = vert_instance[f.x];
-    let mirrored = instances[inst].mirrored != 0u;
-#ifdef DEPTH_ONLY
-    // Shadow maps draw both sides: the surface nearest the light, front or back, occludes.
-    let cull_back = false;
-#else
-    let cull_back = materials[instances[inst].material].cull_back != 0u;
-#endif
+    let tri = triangle_input(t);
+    let f = tri.f;
     let c0 = clip[f.x];
     let c1 = clip[f.y];
     let c2 = clip[f.z];
@@ -61,5 +54,5 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         }
         return;
     }
-    emit(c0, c1, c2, t, cull_back, mirrored);
+    emit(c0, c1, c2, t, tri.cull_back, tri.mirrored);
 }

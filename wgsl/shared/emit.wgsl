@@ -2,7 +2,27 @@
 // it (back face, zero area, no pixel centre), and route it by size: small ones are
 // rasterized by the calling thread into the visibility buffer, larger ones get a RasterTri
 // record (bump-allocated, overflow flagged) and are counted into the tiles they touch.
-// Needs `frame`, `records`, `tile_count`, `status` and the visibility buffer (vis.wgsl).
+// Needs `frame`, `faces`, `vert_instance`, `instances`, `materials`, `records`,
+// `tile_count`, `status` and the visibility buffer (vis.wgsl).
+
+// A triangle's vertex indices and how its instance wants it culled.
+struct TriangleInput {
+    f: vec3u,
+    cull_back: bool,
+    mirrored: bool,
+}
+
+fn triangle_input(t: u32) -> TriangleInput {
+    let f = vec3u(faces[3u * t], faces[3u * t + 1u], faces[3u * t + 2u]);
+    let inst = vert_instance[f.x];
+#ifdef DEPTH_ONLY
+    // Shadow maps draw both sides: the surface nearest the light, front or back, occludes.
+    let cull_back = false;
+#else
+    let cull_back = materials[instances[inst].material].cull_back != 0u;
+#endif
+    return TriangleInput(f, cull_back, instances[inst].mirrored != 0u);
+}
 
 // One thread walks the pixel bbox of a small (narrow) triangle with 32-bit edge functions.
 fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32) {
