@@ -123,3 +123,19 @@ def test_bench_runs(capsys):
     assert "| ico2 | 64x48 |" in out and "Cost of shadows" in out
     row = next(line for line in out.splitlines() if line.startswith("| ico2 | 64x48 |"))
     assert float(row.split("|")[10]) < 0.01      # mask diff: both draw the same pixels
+
+
+def test_no_matching_adapter_is_one_clear_message(monkeypatch, capsys):
+    monkeypatch.setenv("WGRASTER_DEVICE", "no-such-gpu")
+    assert main(["info"]) == 3
+    err = capsys.readouterr().err
+    assert "no Vulkan adapter matches 'no-such-gpu'" in err and "mesa-vulkan-drivers" in err
+
+
+def test_no_adapter_at_all_says_what_to_install(monkeypatch, capsys):
+    import wgpu
+
+    monkeypatch.setattr(wgpu.gpu, "enumerate_adapters_sync", lambda: [])
+    assert main(["render", "-o", "never.png"]) == 3
+    err = capsys.readouterr().err
+    assert "sudo apt-get install -y mesa-vulkan-drivers" in err
