@@ -59,29 +59,30 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
         }
         let b = vec3i(i32(edge_bias(t.v1, t.v2)), i32(edge_bias(t.v2, t.v0)), i32(edge_bias(t.v0, t.v1)));
         let ext = max(max(t.v0, t.v1), t.v2) - min(min(t.v0, t.v1), t.v2);
+        // per strip row: inside (all biased edges >= 0) and the unbiased e1, e2 for depth;
+        // 32-bit edge functions when the triangle is narrow enough to be exact, else 64-bit
+        var inside: vec4<bool>;
+        var e1: vec4f;
+        var e2: vec4f;
         if (max(ext.x, ext.y) <= NARROW_EXTENT) {
             // change of each edge function a -> b from one pixel row to the next: 256 (b.x - a.x)
-            let step = 256 * vec3i(t.v2.x - t.v1.x, t.v0.x - t.v2.x, t.v1.x - t.v0.x);
+            let s = 256 * vec3i(t.v2.x - t.v1.x, t.v0.x - t.v2.x, t.v1.x - t.v0.x);
             let e = vec3i(edge32(t.v1, t.v2, p), edge32(t.v2, t.v0, p), edge32(t.v0, t.v1, p));
-            let ea = e + step;
-            let eb = ea + step;
-            let ec = eb + step;
-            keep(all(e >= b), f32(e.y), f32(e.z), t, &d0, &i0);
-            keep(all(ea >= b), f32(ea.y), f32(ea.z), t, &d1, &i1);
-            keep(all(eb >= b), f32(eb.y), f32(eb.z), t, &d2, &i2);
-            keep(all(ec >= b), f32(ec.y), f32(ec.z), t, &d3, &i3);
+            inside = vec4<bool>(all(e >= b), all(e + s >= b), all(e + 2 * s >= b), all(e + 3 * s >= b));
+            e1 = vec4f(vec4i(e.y, e.y + s.y, e.y + 2 * s.y, e.y + 3 * s.y));
+            e2 = vec4f(vec4i(e.z, e.z + s.z, e.z + 2 * s.z, e.z + 3 * s.z));
         } else {
             let bb = vec3<i64>(i64(b.x), i64(b.y), i64(b.z));
             let s = 256li * vec3<i64>(i64(t.v2.x - t.v1.x), i64(t.v0.x - t.v2.x), i64(t.v1.x - t.v0.x));
             let e = vec3<i64>(edge(t.v1, t.v2, p), edge(t.v2, t.v0, p), edge(t.v0, t.v1, p));
-            let ea = e + s;
-            let eb = ea + s;
-            let ec = eb + s;
-            keep(all(e >= bb), f32(e.y), f32(e.z), t, &d0, &i0);
-            keep(all(ea >= bb), f32(ea.y), f32(ea.z), t, &d1, &i1);
-            keep(all(eb >= bb), f32(eb.y), f32(eb.z), t, &d2, &i2);
-            keep(all(ec >= bb), f32(ec.y), f32(ec.z), t, &d3, &i3);
+            inside = vec4<bool>(all(e >= bb), all(e + s >= bb), all(e + 2li * s >= bb), all(e + 3li * s >= bb));
+            e1 = vec4f(f32(e.y), f32(e.y + s.y), f32(e.y + 2li * s.y), f32(e.y + 3li * s.y));
+            e2 = vec4f(f32(e.z), f32(e.z + s.z), f32(e.z + 2li * s.z), f32(e.z + 3li * s.z));
         }
+        keep(inside.x, e1.x, e2.x, t, &d0, &i0);
+        keep(inside.y, e1.y, e2.y, t, &d1, &i1);
+        keep(inside.z, e1.z, e2.z, t, &d2, &i2);
+        keep(inside.w, e1.w, e2.w, t, &d3, &i3);
     }
     let row = u32(y0) * frame.size.x + u32(x);
     let h = i32(frame.size.y);
