@@ -27,15 +27,8 @@ import pytest
 
 import wgraster as wr
 
-ALL = ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id")
+ALL = wr.OUTPUTS
 SUBDIV = 6
-
-
-@pytest.fixture(scope="module")
-def renderer():
-    r = wr.Renderer()
-    yield r
-    r.close()
 
 
 @pytest.fixture(scope="module")
