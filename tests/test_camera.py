@@ -1,0 +1,49 @@
+"""Camera conventions: OpenCV intrinsics and pose, the notes' COP/VRP form, K round trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wgraster as wr
+
+
+def project_cv(K, cam_to_world_cv, p):
+    """OpenCV projection: pixel (u, v) with the top-left pixel's centre at (0, 0)."""
+    x = np.linalg.inv(cam_to_world_cv) @ np.append(p, 1.0)
+    uvw = K @ x[:3]
+    return uvw[:2] / uvw[2]
+
+
+@pytest.mark.parametrize("skew", [0.0, 3.0])
+def test_from_intrinsics_puts_points_where_opencv_does(renderer, skew):
+    K = np.array([[180.0, skew, 70.3], [0.0, 200.0, 41.7], [0, 0, 1]])
+    R = wr.rotate((0.3, 1.0, 0.2), 25)[:3, :3]
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = R, (0.4, -0.2, -1.0)
+    cam = wr.Camera.from_intrinsics(K, 160, 96, pose, near=0.1, far=20)
+    np.testing.assert_allclose(cam.intrinsics, K, atol=1e-9)
+    # a point 3 m in front of the camera, along a ray that is not the optical axis
+    target = pose[:3, :3] @ np.array([0.2, -0.1, 3.0]) + pose[:3, 3]
+    u, v = project_cv(K, pose, target)
+    # a tiny camera-facing square around the point: its pixels are around (u, v)
+    right, down = pose[:3, 0], pose[:3, 1]
+    h = 0.02
+    quad = [target + h * (sx * right + sy * down) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(quad, [[0, 1, 2], [0, 2, 3]]), material=wr.Material(double_sided=True))
+    ids = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    ys, xs = np.nonzero(ids >= 0)
+    assert len(xs) > 4
+    # OpenCV pixel u has its centre at u; wgraster's pixel x has its centre at x + 0.5
+    assert abs(xs.mean() - u) < 0.6 and abs(ys.mean() - v) < 0.6
+
+
+def test_cop_vrp_camera_equals_look_at():
+    a = wr.Camera.from_cop_vrp(cop=(1, 2, 5), vrp=(0, 0, 0), vup=(0, 1, 0), d=2.0, h=0.8, width=64, height=48)
+    fov = np.degrees(2 * np.arctan(0.8 / 2.0))
+    b = wr.Camera.look_at(eye=(1, 2, 5), target=(0, 0, 0), fov_y=fov, width=64, height=48)
+    np.testing.assert_allclose(a.view_matrix, b.view_matrix)
+    np.testing.assert_allclose(a.projection_matrix, b.projection_matrix)
+    d = a.to_dict()
+    np.testing.assert_allclose(np.array(d["cam_to_world_opencv"])[:3, 3], (1, 2, 5), atol=1e-12)
