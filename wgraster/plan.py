@@ -1,4 +1,4 @@
-"""The frame plan: the ordered list of buffer clears and compute dispatches of one frame.
+"""The frame plan: the ordered list of buffer clears, copies and compute dispatches of one frame.
 
 The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Reading this
 file top to bottom is reading the pipeline:
@@ -6,7 +6,8 @@ file top to bottom is reading the pipeline:
     [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
     [light_vertices] -> raster -> shade
     where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
-    clip (the triangles setup put on the clip list), bin_scan, bin_scatter, raster_tile]
+    clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
+    of the large triangles), bin_scan, bin_scatter, raster_tile]
 
 Without 64-bit atomics the chunk loop runs twice (PHASE_DEPTH, then PHASE_ID).
 """
@@ -16,6 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
+
+# word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
+DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, bin_scatter)
 MAX_GROUPS = 65535
@@ -40,6 +44,17 @@ class Clear:
 
 
 @dataclass(frozen=True)
+class Copy:
+    """Copy ``size`` bytes from ``src`` at ``src_offset`` to ``dst`` at ``dst_offset``."""
+
+    src: str
+    src_offset: int
+    dst: str
+    dst_offset: int
+    size: int
+
+
+@dataclass(frozen=True)
 class Dispatch:
     """One compute pass: shader ``name`` with ``defines``, bind groups, and a grid that is
     either fixed or read from ``indirect`` (buffer name, byte offset)."""
@@ -56,7 +71,7 @@ class Dispatch:
         return self.label or self.name
 
 
-Step = Clear | Dispatch
+Step = Clear | Copy | Dispatch
 
 
 def linear_grid(n: int, wg: int = WG_LINEAR) -> tuple[int, int, int]:
@@ -87,33 +102,42 @@ def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: in
 
 
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
-            label: str, clip_capacity: int) -> list[Step]:
+            label: str) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
-    visibility target."""
+    visibility target. Setup sizes the clip and bin_count grids as it fills their lists;
+    bin_scan sizes bin_scatter's and raster_tile's."""
     steps: list[Step] = []
     for i, (_, count) in enumerate(chunks):
         steps += [
             Clear("status", 4 * STATUS_RECORDS, 4),
             Clear("status", 4 * STATUS_CLIP, 4),
+            Clear("dispatch"),
             Clear("tile_count"),
             Clear("tile_fill"),
+            Clear("tile_occluder"),
             Dispatch("setup", defines, ((
                 frame, Bind("chunk", i * CHUNK_STRIDE, 16), Bind("faces"), Bind("vert_instance"),
-                Bind("instances"), Bind("materials"), Bind(clip), Bind("records"), Bind("tile_count"),
-                Bind("status"), Bind("clip_list")), (vis,)), linear_grid(count), label=label + "setup"),
+                Bind("instances"), Bind("materials"), Bind(clip), Bind("records"), Bind("status"),
+                Bind("clip_list"), Bind("dispatch")), (vis,)), linear_grid(count), label=label + "setup"),
+            # the clip pass grows bin_count's grid in `dispatch`, so it reads its own from a copy
+            Copy("dispatch", 4 * DISPATCH_CLIP, "clip_grid", 0, 12),
             Dispatch("clip", defines, ((
                 frame, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
-                Bind(clip), Bind("records"), Bind("tile_count"), Bind("status"), Bind("clip_list")),
-                (vis,)), linear_grid(clip_capacity), label=label + "clip"),
+                Bind(clip), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
+                (vis,)), indirect=("clip_grid", 0), label=label + "clip"),
+            Dispatch("bin_count", frozenset(), ((
+                frame, Bind("records"), Bind("tile_count"), Bind("tile_occluder"), Bind("status")),),
+                indirect=("dispatch", 4 * DISPATCH_BIN_COUNT), label=label + "bin_count"),
             Dispatch("bin_scan", frozenset(), ((
                 frame, Bind("tile_count"), Bind("tile_offset"), Bind("tile_queue"), Bind("status"),
                 Bind("dispatch")),), (1, 1, 1), label=label + "bin_scan"),
             Dispatch("bin_scatter", frozenset(), ((
                 frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_list"),
-                Bind("status")),), indirect=("dispatch", 0), label=label + "bin_scatter"),
+                Bind("status"), Bind("tile_occluder")),), indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER),
+                label=label + "bin_scatter"),
             Dispatch("raster_tile", defines, ((
-                frame, Bind("records"), Bind("tile_offset"), Bind("tile_count"), Bind("tile_queue"),
-                Bind("tile_list"), Bind("status")), (vis,)), indirect=("dispatch", 12),
+                frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_queue"),
+                Bind("tile_list"), Bind("status")), (vis,)), indirect=("dispatch", 4 * DISPATCH_RASTER_TILE),
                 label=label + "raster_tile"),
         ]
     return steps
@@ -121,8 +145,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
-               shadows: list[ShadowMap], features: frozenset[str], generated: int,
-               clip_capacity: int) -> list[Step]:
+               shadows: list[ShadowMap], features: frozenset[str], generated: int) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
@@ -130,8 +153,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
     ``SPOT_LIGHTS``, ``DETAIL``); shading
     passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
-    ``generated``: vertices the tessellate pass computes (geometric displacement) first.
-    ``clip_capacity``: entries of the clip list (the clip pass runs one thread per entry)."""
+    ``generated``: vertices the tessellate pass computes (geometric displacement) first."""
     lighting = features | ({"SHADOWS"} if shadows else set())
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
@@ -148,8 +170,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices,
                                     "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
-            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
-                             clip_capacity)
+            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ")
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
@@ -158,7 +179,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
-        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", clip_capacity)
+        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "")
     shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs) | lighting
     steps.append(Dispatch("shade", shade_defines, ((
         Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),

@@ -13,7 +13,7 @@ from . import packing as pk
 from .camera import Camera
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
-from .plan import Clear, Dispatch, ShadowMap, Step, build_plan
+from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan
 from .scene import AreaLight, Material, PointLight, Scene, SpotLight
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
@@ -261,13 +261,14 @@ class Renderer:
                 self._release(name)
         self._buffer("unused", 16)
         self._buffer("unused_read", 256)
-        for name in ("tile_count", "tile_fill", "tile_offset", "tile_queue"):
+        for name in ("tile_count", "tile_fill", "tile_occluder", "tile_offset", "tile_queue"):
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
         self._buffer("tile_list", self.list_capacity * 4)
         self._buffer("clip_list", self.clip_capacity * 4)
         self._buffer("status", pk.STATUS_WORDS * 4)
-        self._buffer("dispatch", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
+        self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
+        self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
                      "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):
@@ -290,9 +291,13 @@ class Renderer:
         return bg
 
     def _record(self, enc: wgpu.GPUCommandEncoder, step: Step, timestamp: int | None) -> None:
-        """Record one clear or dispatch (with timestamp queries 2k, 2k + 1 when given)."""
+        """Record one clear, copy or dispatch (with timestamp queries 2k, 2k + 1 when given)."""
         if isinstance(step, Clear):
             enc.clear_buffer(self._buffers[step.buffer], step.offset, step.size)
+            return
+        if isinstance(step, Copy):
+            enc.copy_buffer_to_buffer(self._buffers[step.src], step.src_offset, self._buffers[step.dst],
+                                      step.dst_offset, step.size)
             return
         pipeline = self.pipelines.get(step.name, step.defines)
         tw = None
@@ -407,7 +412,7 @@ class Renderer:
                 ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud, maps, features, self._num_generated, self.clip_capacity)
+                               gouraud, maps, features, self._num_generated)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:

@@ -3,6 +3,7 @@
 // tile-list buffer, and the indirect dispatch sizes of bin_scatter and raster_tile.
 // Reads: frame, tile_count, status. Writes: tile_offset, tile_queue, status, dispatch.
 #import types
+#import dispatch
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> tile_count: array<u32>;
@@ -71,7 +72,7 @@ fn main(@builtin(local_invocation_index) lid: u32) {
         let records = min(atomicLoad(&status[STATUS_RECORDS]), frame.record_capacity);
         let tiles = busy[WG - 1u];
         atomicStore(&status[STATUS_TILES], tiles);
-        write_grid(0u, select(0u, (records + 63u) / 64u, ok));
-        write_grid(3u, select(0u, tiles, ok));
+        write_grid(DISPATCH_BIN_SCATTER, select(0u, (records + 63u) / 64u, ok));
+        write_grid(DISPATCH_RASTER_TILE, select(0u, tiles, ok));
     }
 }

@@ -1,7 +1,8 @@
 // bin_scatter: one thread per large-triangle record; appends the record index to the list
-// of every tile it overlaps (same test as the count in setup). Order inside a tile is
-// free: raster_tile resolves by the (depth, id) key, which does not depend on order.
-// Reads: frame, records, tile_offset, status. Writes: tile_fill, tile_list.
+// of every tile it overlaps (same test as the count in setup) unless the tile's occluder
+// hides it (tiles.wgsl). Order inside a tile is free: raster_tile resolves by the
+// (depth, id) key, which does not depend on order.
+// Reads: frame, records, tile_offset, tile_occluder, status. Writes: tile_fill, tile_list.
 #import types
 #import dispatch
 #import fixed
@@ -13,6 +14,7 @@
 @group(0) @binding(3) var<storage, read_write> tile_fill: array<atomic<u32>>;
 @group(0) @binding(4) var<storage, read_write> tile_list: array<u32>;
 @group(0) @binding(5) var<storage, read> status: array<u32>;
+@group(0) @binding(6) var<storage, read> tile_occluder: array<u32>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -24,8 +26,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let tb = tile_range(t.bbox);
     for (var ty = tb.y; ty <= tb.w; ty++) {
         for (var tx = tb.x; tx <= tb.z; tx++) {
-            if (tile_overlaps(t, tx, ty)) {
-                let tile = u32(ty) * frame.tiles.x + u32(tx);
+            let tile = u32(ty) * frame.tiles.x + u32(tx);
+            if ((tile_coverage(t, tx, ty) & TILE_OVERLAP) != 0u && !occluded(t, tile_occluder[tile])) {
                 let slot = atomicAdd(&tile_fill[tile], 1u);
                 tile_list[tile_offset[tile] + slot] = r;
             }

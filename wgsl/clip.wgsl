@@ -1,13 +1,12 @@
-// clip: one thread per triangle on setup's clip list (those crossing the near plane or the
+// clip: one thread per triangle on setup's clip list (grid sized by setup) (those crossing the near plane or the
 // guard band): Sutherland-Hodgman against those planes in homogeneous space, then the
 // resulting fan of triangles is emitted like setup's (same id for every piece).
 // Reads: frame, chunk, faces, vert_instance, instances, materials, clip, clip_list, status.
-// Writes: vis (small pieces), records, tile_count, status.
+// Writes: vis (small pieces), records, status, dispatch (bin_count grid).
 #import types
 #import dispatch
 #import fixed
 #import vis
-#import tiles
 #import planes
 #import emit
 
@@ -18,9 +17,9 @@
 @group(0) @binding(4) var<storage, read> materials: array<Material>;
 @group(0) @binding(5) var<storage, read> clip: array<vec4f>;
 @group(0) @binding(6) var<storage, read_write> records: array<RasterTri>;
-@group(0) @binding(7) var<storage, read_write> tile_count: array<atomic<u32>>;
-@group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>>;
-@group(0) @binding(9) var<storage, read> clip_list: array<u32>;
+@group(0) @binding(7) var<storage, read_write> status: array<atomic<u32>>;
+@group(0) @binding(8) var<storage, read> clip_list: array<u32>;
+@group(0) @binding(9) var<storage, read_write> dispatch: array<atomic<u32>>;
 
 var<private> poly: array<vec4f, MAX_POLY>;
 var<private> poly_tmp: array<vec4f, MAX_POLY>;

@@ -2,7 +2,8 @@
 // threads owns a vertical strip of 4 pixels, walks the tile's list once, evaluates the edge
 // functions at its first pixel and steps them down the strip with additions, keeps the
 // nearest (depth, id) per pixel in registers and makes one visibility write per pixel.
-// Reads: frame, records, tile_offset, tile_count, tile_queue, tile_list, status.
+// Reads: frame, records, tile_offset, tile_fill (entries bin_scatter kept), tile_queue,
+//        tile_list, status.
 // Writes: vis.
 #import types
 #import fixed
@@ -11,7 +12,7 @@
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> records: array<RasterTri>;
 @group(0) @binding(2) var<storage, read> tile_offset: array<u32>;
-@group(0) @binding(3) var<storage, read> tile_count: array<u32>;
+@group(0) @binding(3) var<storage, read> tile_fill: array<u32>;
 @group(0) @binding(4) var<storage, read> tile_queue: array<u32>;
 @group(0) @binding(5) var<storage, read> tile_list: array<u32>;
 @group(0) @binding(6) var<storage, read> status: array<u32>;
@@ -51,7 +52,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     var d0 = 0u; var d1 = 0u; var d2 = 0u; var d3 = 0u;
     var i0 = 0u; var i1 = 0u; var i2 = 0u; var i3 = 0u;
     let first = tile_offset[tile];
-    let last = first + tile_count[tile];
+    let last = first + tile_fill[tile];
     for (var j = first; j < last; j++) {
         let t = records[tile_list[j]];
         if (x < t.bbox.x || x > t.bbox.z || y0 + STRIP <= t.bbox.y || y0 > t.bbox.w) {

@@ -4,12 +4,12 @@
 // the clip pass (kept out of this hot path: a SIMD backend would run its code for every
 // triangle).
 // Reads: frame, chunk, faces, vert_instance, instances, materials, clip.
-// Writes: vis (small triangles), records, tile_count, clip_list, status.
+// Writes: vis (small triangles), records, clip_list, status, dispatch (clip and bin_count
+//         grids).
 #import types
 #import dispatch
 #import fixed
 #import vis
-#import tiles
 #import planes
 #import emit
 
@@ -21,9 +21,9 @@
 @group(0) @binding(5) var<storage, read> materials: array<Material>;
 @group(0) @binding(6) var<storage, read> clip: array<vec4f>;
 @group(0) @binding(7) var<storage, read_write> records: array<RasterTri>;
-@group(0) @binding(8) var<storage, read_write> tile_count: array<atomic<u32>>;
-@group(0) @binding(9) var<storage, read_write> status: array<atomic<u32>>;
-@group(0) @binding(10) var<storage, read_write> clip_list: array<u32>;
+@group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>>;
+@group(0) @binding(9) var<storage, read_write> clip_list: array<u32>;
+@group(0) @binding(10) var<storage, read_write> dispatch: array<atomic<u32>>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -49,6 +49,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         atomicMax(&status[STATUS_CLIP_MAX], k + 1u);
         if (k < frame.clip_capacity) {
             clip_list[k] = t;
+            if (k % 64u == 0u) {
+                grow_grid(DISPATCH_CLIP, k);
+            }
         } else {
             atomicOr(&status[STATUS_FLAGS], FAIL_CLIP);
         }

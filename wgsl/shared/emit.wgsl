@@ -1,9 +1,9 @@
 // Everything after clipping, shared by setup and clip: snap a triangle to 1/256 px, cull
 // it (back face, zero area, no pixel centre), and route it by size: small ones are
 // rasterized by the calling thread into the visibility buffer, larger ones get a RasterTri
-// record (bump-allocated, overflow flagged) and are counted into the tiles they touch.
-// Needs `frame`, `faces`, `vert_instance`, `instances`, `materials`, `records`,
-// `tile_count`, `status` and the visibility buffer (vis.wgsl).
+// record (bump-allocated, overflow flagged) for bin_count, bin_scatter and raster_tile.
+// Needs `frame`, `faces`, `vert_instance`, `instances`, `materials`, `records`, `status`,
+// `dispatch` (indirect grids, atomic) and the visibility buffer (vis.wgsl).
 
 // A triangle's vertex indices and how its instance wants it culled.
 struct TriangleInput {
@@ -47,7 +47,19 @@ fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32
     }
 }
 
-fn bin_large(t: RasterTri) {
+// Make the indirect grid of a 1-D pass with 64-wide workgroups (words at..at+2 of
+// `dispatch`) cover entry k of its list; the thread that appends entry k calls it when
+// k % 64 == 0, so one thread per workgroup's worth of entries does.
+fn grow_grid(at: u32, k: u32) {
+    let groups = k / 64u + 1u;
+    atomicMax(&dispatch[at], min(groups, 65535u));
+    atomicMax(&dispatch[at + 1u], (groups + 65534u) / 65535u);
+    atomicMax(&dispatch[at + 2u], 1u);
+}
+
+// A large triangle gets a record (bump-allocated, overflow flagged); bin_count puts it into
+// the tiles it touches.
+fn record_large(t: RasterTri) {
     let r = atomicAdd(&status[STATUS_RECORDS], 1u);
     atomicMax(&status[STATUS_RECORDS_MAX], r + 1u);
     if (r >= frame.record_capacity) {
@@ -55,13 +67,8 @@ fn bin_large(t: RasterTri) {
         return;
     }
     records[r] = t;
-    let tb = tile_range(t.bbox);
-    for (var ty = tb.y; ty <= tb.w; ty++) {
-        for (var tx = tb.x; tx <= tb.z; tx++) {
-            if (tile_overlaps(t, tx, ty)) {
-                atomicAdd(&tile_count[u32(ty) * frame.tiles.x + u32(tx)], 1u);
-            }
-        }
+    if (r % 64u == 0u) {
+        grow_grid(DISPATCH_BIN_COUNT, r);
     }
 }
 
@@ -104,7 +111,7 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
     if (ext.x < frame.small_dim && ext.y < frame.small_dim && max(span.x, span.y) <= NARROW_EXTENT) {
         rasterize_small(v0, v1, v2, zz, bb, id);
     } else {
-        bin_large(RasterTri(v0, v1, v2, id, 0u, zz, bb));
+        record_large(RasterTri(v0, v1, v2, id, 0u, zz, bb));
     }
 }
 

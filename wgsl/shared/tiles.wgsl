@@ -1,30 +1,59 @@
-// Which tiles a large triangle touches; shared by setup (counting) and bin_scatter
+// Which tiles a large triangle touches; shared by bin_count (counting) and bin_scatter
 // (writing), which must agree exactly. Needs `frame` declared by the including pass.
+//
+// Tile occlusion culling: bin_count also records, per tile, the nearest far depth of a triangle
+// that covers every pixel centre of the tile (tile_occluder, stored as ~bits so that a
+// zero-filled buffer means "none" and atomicMax keeps the nearest); bin_scatter leaves out
+// of a tile's list every triangle whose nearest depth lies beyond it, since that triangle
+// cannot win any of the tile's pixels. Both bounds are the triangle's vertex depths widened
+// by DEPTH_SLACK, which covers the rounding of depth_at at any pixel inside it.
 
 // Inclusive tile range covered by a pixel bbox.
 fn tile_range(bb: vec4i) -> vec4i {
     return bb / vec4i(i32(TILE));
 }
 
-// Conservative test: can any pixel centre of tile (tx, ty) inside the triangle's bbox be
-// covered? Edge functions are linear, so each edge's maximum is at a corner.
-fn tile_overlaps(t: RasterTri, tx: i32, ty: i32) -> bool {
+// How a triangle meets tile (tx, ty), from its edge functions at the corners of the part
+// of the tile inside its pixel bbox (edge functions are linear, so their extremes over that
+// rectangle are at its corners):
+//   TILE_OVERLAP: some pixel centre there may be covered (conservative);
+//   TILE_COVERED: every pixel centre of the tile (clipped to the image) is covered: the
+//                 bbox holds the whole tile and all four corners are inside.
+const TILE_OVERLAP: u32 = 1u;
+const TILE_COVERED: u32 = 2u;
+
+fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> u32 {
     let ts = i32(TILE);
-    let lo = max(vec2i(tx * ts, ty * ts), t.bbox.xy);
-    let hi = min(vec2i(tx * ts + ts - 1, ty * ts + ts - 1), t.bbox.zw);
-    let c00 = pixel_centre(lo.x, lo.y);
-    let c10 = pixel_centre(hi.x, lo.y);
-    let c01 = pixel_centre(lo.x, hi.y);
-    let c11 = pixel_centre(hi.x, hi.y);
+    let tile_lo = vec2i(tx * ts, ty * ts);
+    let tile_hi = min(tile_lo + vec2i(ts - 1), vec2i(frame.size) - vec2i(1));
+    let lo = max(tile_lo, t.bbox.xy);
+    let hi = min(tile_hi, t.bbox.zw);
+    let c = array<vec2i, 4>(pixel_centre(lo.x, lo.y), pixel_centre(hi.x, lo.y),
+                            pixel_centre(lo.x, hi.y), pixel_centre(hi.x, hi.y));
     let a = array<vec2i, 3>(t.v0, t.v1, t.v2);
+    var overlap = true;
+    var covered = all(lo == tile_lo) & all(hi == tile_hi);
     for (var k = 0u; k < 3u; k++) {
         let p = a[k];
         let q = a[(k + 1u) % 3u];
         let b = edge_bias(p, q);
-        let m = max(max(edge(p, q, c00), edge(p, q, c10)), max(edge(p, q, c01), edge(p, q, c11)));
-        if (m - b < 0li) {
-            return false;
-        }
+        let e = array<i64, 4>(edge(p, q, c[0]), edge(p, q, c[1]), edge(p, q, c[2]), edge(p, q, c[3]));
+        overlap = overlap & (max(max(e[0], e[1]), max(e[2], e[3])) - b >= 0li);
+        covered = covered & (min(min(e[0], e[1]), min(e[2], e[3])) - b >= 0li);
     }
-    return true;
+    return select(0u, TILE_OVERLAP, overlap) | select(0u, TILE_COVERED, overlap & covered);
+}
+
+const DEPTH_SLACK: f32 = 1.0 / 65536.0;
+
+// Occluder key of a triangle that covers a tile: ~bits of its widened far depth. (Parts
+// beyond the far plane are dropped, but anything behind such an occluder is too.)
+fn occluder_key(t: RasterTri) -> u32 {
+    return ~bitcast<u32>(max(max(t.z.x, t.z.y), t.z.z) + DEPTH_SLACK);
+}
+
+// Whether a triangle lies entirely behind a tile's occluder (key 0: the tile has none).
+fn occluded(t: RasterTri, occluder: u32) -> bool {
+    let near = max(min(min(t.z.x, t.z.y), t.z.z) - DEPTH_SLACK, 0.0);
+    return ~bitcast<u32>(near) < occluder;
 }

@@ -1,0 +1,68 @@
+"""Binning of large triangles: tile occlusion culling (bin_count offers tile-covering
+triangles as occluders, bin_scatter leaves hidden ones out of the tile lists) must drop list
+entries without changing a single pixel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ndc_camera, save_diff, soup_scene
+from reference import rasterize
+
+W, H = 320, 240
+
+
+def layers(rng: np.random.Generator, n: int) -> np.ndarray:
+    """n large triangles (each covers a good part of the screen) at distinct constant depths
+    in random order, plus an exact copy of the nearest one (same depth, higher id: it loses
+    every pixel, but must not be culled by the original, nor the original by it) and a copy
+    one float32 step behind it."""
+    centre = rng.uniform(-0.8, 0.8, (n, 1, 2))
+    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
+    xy = centre + 1.3 * np.stack([np.cos(angle), np.sin(angle)], -1)
+    xy = np.round(xy * 1024) / 1024
+    z = rng.permutation(n) / n * 0.8 + 0.1
+    tris = np.concatenate([xy, np.repeat(z[:, None, None], 3, axis=1)], -1)
+    front = tris[np.argmin(z)]
+    behind = front.copy()
+    behind[:, 2] = np.nextafter(np.float32(front[0, 2]), np.float32(1))
+    return np.concatenate([tris, front[None], behind[None]])
+
+
+def list_entries(renderer) -> tuple[int, int]:
+    """Tile-list entries of the last chunk rendered: counted by bin_count, kept by bin_scatter."""
+    q = renderer.device.queue
+    count = np.frombuffer(q.read_buffer(renderer._buffers["tile_count"]), np.uint32).sum()
+    kept = np.frombuffer(q.read_buffer(renderer._buffers["tile_fill"]), np.uint32).sum()
+    return int(count), int(kept)
+
+
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+@pytest.mark.parametrize("seed", range(3))
+def test_occlusion_culling_keeps_every_visible_pixel(request, which, seed):
+    renderer = request.getfixturevalue(which)
+    tris = layers(np.random.default_rng(seed), 60)
+    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), outputs=("triangle_id",))
+    clip = np.concatenate([tris, np.ones(tris.shape[:2] + (1,))], -1).astype(np.float32)
+    ref = rasterize(clip, W, H)
+    if not np.array_equal(frame.triangle_id, ref.ids):
+        path = save_diff(f"occlusion_{which}_{seed}", frame.triangle_id, ref.ids)
+        pytest.fail(f"{np.sum(frame.triangle_id != ref.ids)} pixels differ from the reference; diff: {path}")
+    count, kept = list_entries(renderer)
+    # about 60 layers deep: most entries lie behind a tile's nearest covering triangle
+    assert kept < 0.5 * count, (kept, count)
+
+
+def test_nothing_is_culled_without_a_covering_triangle(renderer):
+    """Thin slivers cover no tile whole: every counted entry is kept."""
+    rng = np.random.default_rng(4)
+    x0 = rng.uniform(-1, 1, 40)
+    xy = np.stack([np.stack([x0, np.full(40, -1.2)], -1), np.stack([x0 + 0.03, np.full(40, 1.2)], -1),
+                   np.stack([x0 + 0.05, np.full(40, -1.2)], -1)], 1)
+    z = np.repeat((rng.permutation(40) / 40 * 0.8 + 0.1)[:, None, None], 3, axis=1)
+    tris = np.concatenate([xy, z], -1)
+    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), outputs=("triangle_id",))
+    ref = rasterize(np.concatenate([tris, np.ones((40, 3, 1))], -1).astype(np.float32), W, H)
+    assert np.array_equal(frame.triangle_id, ref.ids)
+    count, kept = list_entries(renderer)
+    assert count > 0 and kept == count
