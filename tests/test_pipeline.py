@@ -248,6 +248,29 @@ def test_empty_scene_renders_background(renderer):
     assert np.isinf(f.depth).all() and (f.triangle_id == -1).all() and (f.normal == 0).all()
 
 
+@pytest.mark.parametrize("size", [(37, 29), (64, 8), (3, 5)])
+def test_every_pixel_is_written_once_by_background_or_shade(renderer, size):
+    """background writes the empty pixels and lists the 8-pixel row blocks holding geometry;
+    shade writes the rest. At widths that are not a multiple of 8, with blocks that are
+    partly covered, fully covered and empty, every output is right at every pixel."""
+    w, h = size
+    rng = np.random.default_rng(w)
+    tris = np.concatenate([rng.uniform(-1.2, 1.2, (6, 3, 2)), np.repeat(rng.uniform(0.1, 0.9, (6, 1, 1)), 3, 1)], -1)
+    scene = soup_scene(tris)
+    scene.background = (0.2, 0.4, 0.6, 1.0)
+    scene.add(wr.DirectionalLight(direction=(0, 0, 1)))
+    f = renderer.render(scene, ndc_camera(w, h), outputs=wr.OUTPUTS)
+    ref = rasterize(np.concatenate([tris, np.ones((6, 3, 1))], -1).astype(np.float32), w, h)
+    assert np.array_equal(f.triangle_id, ref.ids)
+    bg, hit = ref.ids < 0, ref.ids >= 0
+    assert bg.any() and hit.any()
+    assert (f.color[bg] == np.round(np.array([0.2, 0.4, 0.6, 1.0]) * 255)).all()
+    assert np.isinf(f.depth[bg]).all() and (f.normal[bg] == 0).all() and (f.instance_id[bg] == -1).all()
+    assert np.allclose(f.color_linear[bg][:, 3], 1.0)
+    assert np.isfinite(f.depth[hit]).all() and (f.instance_id[hit] == 0).all()
+    assert np.allclose(np.linalg.norm(f.normal[hit], axis=-1), 1.0, atol=1e-5)
+
+
 def test_clip_list_overflow_grows_and_reruns():
     """Thousands of triangles crossing the near plane overflow the initial clip list: the
     renderer must grow it and re-run, and the result must match the reference (float64

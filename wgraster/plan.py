@@ -4,7 +4,8 @@ The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Read
 file top to bottom is reading the pipeline:
 
     [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
-    [light_vertices] -> raster -> shade
+    [light_vertices] -> raster -> background (writes empty pixels, lists the row blocks
+    with geometry) -> shade (those blocks only)
     where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
     clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
     of the large triangles), bin_scan, bin_scatter, raster_tile]
@@ -22,6 +23,7 @@ from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, bin_scatter)
+SHADE_BLOCK = 8         # pixels per row block of shade (SHADE_BLOCK in shared/outputs.wgsl)
 MAX_GROUPS = 65535
 
 
@@ -180,15 +182,27 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
         steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "")
-    shade_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs) | lighting
-    steps.append(Dispatch("shade", shade_defines, ((
-        Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-        Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
-        Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"),
-        *(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS), Bind("clip"),
-        *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels")),),
-        (-(-width // 8), -(-height // 8), 1)))
+    out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
+    out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
+    steps += [
+        Clear("shade_grid"),
+        Clear("shade_blocks"),
+        Dispatch("background", out_defines, ((
+            Bind("frame"), Bind("vis"), Bind("shade_blocks"), Bind("shade_grid"), Bind("out_color"),
+            *out_binds),), linear_grid(shade_blocks(width, height))),
+        Dispatch("shade", out_defines | lighting, ((
+            Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
+            Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
+            Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
+            Bind("clip"), *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
+            Bind("shade_blocks")),), indirect=("shade_grid", 0)),
+    ]
     return steps
+
+
+def shade_blocks(width: int, height: int) -> int:
+    """Row blocks of SHADE_BLOCK pixels in the image (background's threads)."""
+    return -(-width // SHADE_BLOCK) * height
 
 
 def _shadow_binds(shadows: list[ShadowMap]) -> tuple[Bind, Bind]:

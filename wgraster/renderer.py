@@ -13,7 +13,7 @@ from . import packing as pk
 from .camera import Camera
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
-from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan
+from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan, shade_blocks
 from .scene import AreaLight, Material, PointLight, Scene, SpotLight
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
@@ -269,6 +269,9 @@ class Renderer:
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
+        self._buffer("shade_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
+        # whole workgroups of shade (8 blocks each) read the list: pad it to a multiple of 8
+        self._buffer("shade_blocks", (-(-shade_blocks(width, height) // 8) * 8) * 4, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
                      "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):

@@ -8,6 +8,7 @@
 #import fixed
 #import vis
 #import planes
+#import grids
 #import emit
 
 @group(0) @binding(0) var<uniform> frame: Frame;

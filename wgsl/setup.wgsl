@@ -11,6 +11,7 @@
 #import fixed
 #import vis
 #import planes
+#import grids
 #import emit
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -50,7 +51,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         if (k < frame.clip_capacity) {
             clip_list[k] = t;
             if (k % 64u == 0u) {
-                grow_grid(DISPATCH_CLIP, k);
+                grow_grid(DISPATCH_CLIP, k / 64u + 1u);
             }
         } else {
             atomicOr(&status[STATUS_FLAGS], FAIL_CLIP);

@@ -1,4 +1,5 @@
-// shade: one thread per pixel; deferred material evaluation from the visibility buffer.
+// shade: one thread per pixel of the row blocks that background listed (those holding any
+// geometry); deferred material evaluation from the visibility buffer.
 //   key -> triangle -> perspective-correct barycentrics (solved in homogeneous clip space,
 //   so near-clipped triangles interpolate correctly) -> position and normal -> lights.
 //   Lighting is evaluated once per pixel whatever the mode (a CPU SIMD backend runs every
@@ -6,14 +7,16 @@
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
 // Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color, clip, shadow_views, shadow_maps, uvs, textures, texels.
+//        world_normal, vertex_color, clip, shadow_views, shadow_maps, uvs, textures, texels,
+//        blocks (1 + block index per entry, 0 = none; the grid comes from background).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
 //   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
 //   barycentrics at the neighbouring pixel centres.
 // Writes: out_color (sRGB rgba8) always; with OUT_LINEAR out_linear (linear rgba f32),
 //         OUT_DEPTH out_depth (camera-space z, +inf background), OUT_NORMAL out_normal
 //         (world-space unit normal, 0 background), OUT_IDS out_ids (triangle id within its
-//         mesh, node index; -1 background). Unrequested outputs are bound but not written.
+//         mesh, node index; -1 background), for covered pixels (background writes the
+//         others). Unrequested outputs are bound but not written.
 #import types
 #import color
 #import fixed
@@ -21,6 +24,7 @@
 #import texture
 #import surface
 #import lighting
+#import outputs
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> vis: array<vec2u>;
@@ -43,23 +47,7 @@
 @group(0) @binding(18) var<storage, read> uvs: array<vec2f>;
 @group(0) @binding(19) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(20) var<storage, read> texels: array<vec4f>;
-
-fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
-#ifdef OUT_LINEAR
-    out_linear[p] = linear;
-#endif
-#ifdef OUT_DEPTH
-    out_depth[p] = depth;
-#endif
-#ifdef OUT_NORMAL
-    out_normal[3u * p] = n.x;
-    out_normal[3u * p + 1u] = n.y;
-    out_normal[3u * p + 2u] = n.z;
-#endif
-#ifdef OUT_IDS
-    out_ids[p] = ids;
-#endif
-}
+@group(0) @binding(21) var<storage, read> blocks: array<u32>;
 
 // Perspective-correct barycentrics of NDC point ndc: the point sum(b_i V_i) of the triangle's
 // plane that projects onto it, solved in homogeneous coordinates.
@@ -70,19 +58,23 @@ fn barycentrics(c0: vec4f, c1: vec4f, c2: vec4f, ndc: vec2f) -> vec3f {
     return b / (b.x + b.y + b.z);
 }
 
-@compute @workgroup_size(8, 8)
-fn main(@builtin(global_invocation_id) gid: vec3u) {
-    if (gid.x >= frame.size.x || gid.y >= frame.size.y) {
+@compute @workgroup_size(SHADE_WG)
+fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
+        @builtin(num_workgroups) nwg: vec3u) {
+    // thread -> block on background's list -> pixel
+    let entry = blocks[(wid.x + wid.y * nwg.x) * (SHADE_WG / SHADE_BLOCK) + lid / SHADE_BLOCK];
+    if (entry == 0u) {
+        return;     // the last workgroup's unused slots
+    }
+    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
+    let gid = vec2u(((entry - 1u) % row_blocks) * SHADE_BLOCK + lid % SHADE_BLOCK, (entry - 1u) / row_blocks);
+    if (gid.x >= frame.size.x) {
         return;
     }
     let p = gid.y * frame.size.x + gid.x;
     let key = vis[p];
     if (key.y == 0u) {
-        let bg = unpack4x8unorm(frame.background);
-        out_color[p] = frame.background;
-        write_aovs(p, vec4f(srgb_to_linear(bg.rgb), bg.a), bitcast<f32>(0x7f800000u), vec3f(0.0),
-                   vec2i(-1, -1));
-        return;
+        return;     // background wrote it
     }
     let tri = ~key.x;
     let f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);

@@ -3,7 +3,7 @@
 // rasterized by the calling thread into the visibility buffer, larger ones get a RasterTri
 // record (bump-allocated, overflow flagged) for bin_count, bin_scatter and raster_tile.
 // Needs `frame`, `faces`, `vert_instance`, `instances`, `materials`, `records`, `status`,
-// `dispatch` (indirect grids, atomic) and the visibility buffer (vis.wgsl).
+// `dispatch` (indirect grids, atomic; grids.wgsl) and the visibility buffer (vis.wgsl).
 
 // A triangle's vertex indices and how its instance wants it culled.
 struct TriangleInput {
@@ -47,16 +47,6 @@ fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32
     }
 }
 
-// Make the indirect grid of a 1-D pass with 64-wide workgroups (words at..at+2 of
-// `dispatch`) cover entry k of its list; the thread that appends entry k calls it when
-// k % 64 == 0, so one thread per workgroup's worth of entries does.
-fn grow_grid(at: u32, k: u32) {
-    let groups = k / 64u + 1u;
-    atomicMax(&dispatch[at], min(groups, 65535u));
-    atomicMax(&dispatch[at + 1u], (groups + 65534u) / 65535u);
-    atomicMax(&dispatch[at + 2u], 1u);
-}
-
 // A large triangle gets a record (bump-allocated, overflow flagged); bin_count puts it into
 // the tiles it touches.
 fn record_large(t: RasterTri) {
@@ -68,7 +58,7 @@ fn record_large(t: RasterTri) {
     }
     records[r] = t;
     if (r % 64u == 0u) {
-        grow_grid(DISPATCH_BIN_COUNT, r);
+        grow_grid(DISPATCH_BIN_COUNT, r / 64u + 1u);
     }
 }
 

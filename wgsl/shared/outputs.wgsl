@@ -1,0 +1,35 @@
+// The optional outputs (AOVs) of a pixel, written by shade and, for background pixels, by
+// background. Each is compiled in only when requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL,
+// OUT_IDS); the including pass declares out_linear, out_depth, out_normal and out_ids.
+
+// Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold
+// any geometry, and shade runs one thread per pixel of those blocks only (a CPU backend
+// runs every instruction of a SIMD group, so pixels of the background would pay for all of
+// shading).
+const SHADE_BLOCK: u32 = 8u;
+const SHADE_WG: u32 = 64u;      // shade's workgroup: SHADE_WG / SHADE_BLOCK blocks
+
+fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
+#ifdef OUT_LINEAR
+    out_linear[p] = linear;
+#endif
+#ifdef OUT_DEPTH
+    out_depth[p] = depth;
+#endif
+#ifdef OUT_NORMAL
+    out_normal[3u * p] = n.x;
+    out_normal[3u * p + 1u] = n.y;
+    out_normal[3u * p + 2u] = n.z;
+#endif
+#ifdef OUT_IDS
+    out_ids[p] = ids;
+#endif
+}
+
+// Background pixel: the background colour, infinite depth, zero normal, ids -1.
+fn write_background(p: u32) {
+    out_color[p] = frame.background;
+    let bg = unpack4x8unorm(frame.background);
+    write_aovs(p, vec4f(srgb_to_linear(bg.rgb), bg.a), bitcast<f32>(0x7f800000u), vec3f(0.0),
+               vec2i(-1, -1));
+}
