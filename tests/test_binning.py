@@ -30,11 +30,12 @@ def layers(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def list_entries(renderer) -> tuple[int, int]:
-    """Tile-list entries of the last chunk rendered: counted by bin_count, kept by bin_scatter."""
-    q = renderer.device.queue
-    count = np.frombuffer(q.read_buffer(renderer._buffers["tile_count"]), np.uint32).sum()
-    kept = np.frombuffer(q.read_buffer(renderer._buffers["tile_fill"]), np.uint32).sum()
-    return int(count), int(kept)
+    """Tile-list entries of the last chunk rendered: counted by bin_count, kept by bin_scatter
+    (narrow ones at the front of each tile's list, wide ones at its back)."""
+    def total(name: str) -> int:
+        return int(np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers[name]), np.uint32).sum())
+
+    return total("tile_count"), total("tile_fill") + total("tile_wide")
 
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])

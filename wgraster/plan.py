@@ -117,6 +117,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Clear("tile_count"),
             Clear("tile_fill"),
             Clear("tile_occluder"),
+            Clear("tile_wide"),
             Dispatch("setup", defines, ((
                 frame, Bind("chunk", i * CHUNK_STRIDE, 16), Bind("faces"), Bind("vert_instance"),
                 Bind("instances"), Bind("materials"), Bind(clip), Bind("records"), Bind("status"),
@@ -135,11 +136,13 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
                 Bind("dispatch")),), (1, 1, 1), label=label + "bin_scan"),
             Dispatch("bin_scatter", frozenset(), ((
                 frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_list"),
-                Bind("status"), Bind("tile_occluder")),), indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER),
+                Bind("status"), Bind("tile_occluder"), Bind("tile_count"), Bind("tile_wide")),),
+                indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER),
                 label=label + "bin_scatter"),
             Dispatch("raster_tile", defines, ((
-                frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_queue"),
-                Bind("tile_list"), Bind("status")), (vis,)), indirect=("dispatch", 4 * DISPATCH_RASTER_TILE),
+                frame, Bind("records"), Bind("tile_offset"), Bind("tile_count"), Bind("tile_fill"),
+                Bind("tile_wide"), Bind("tile_queue"), Bind("tile_list"), Bind("status")), (vis,)),
+                indirect=("dispatch", 4 * DISPATCH_RASTER_TILE),
                 label=label + "raster_tile"),
         ]
     return steps

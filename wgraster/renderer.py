@@ -42,7 +42,7 @@ class Renderer:
     """
 
     def __init__(self, device: str | None = None, *, vis64: bool | None = None,
-                 small_dim: int = 8, chunk_triangles: int = MAX_CHUNK):
+                 small_dim: int = 16, chunk_triangles: int = MAX_CHUNK):
         if not 0 <= small_dim <= 120:
             raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         if not 1 <= chunk_triangles <= MAX_CHUNK:
@@ -261,7 +261,7 @@ class Renderer:
                 self._release(name)
         self._buffer("unused", 16)
         self._buffer("unused_read", 256)
-        for name in ("tile_count", "tile_fill", "tile_occluder", "tile_offset", "tile_queue"):
+        for name in ("tile_count", "tile_fill", "tile_wide", "tile_occluder", "tile_offset", "tile_queue"):
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
         self._buffer("tile_list", self.list_capacity * 4)

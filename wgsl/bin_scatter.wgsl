@@ -1,8 +1,10 @@
 // bin_scatter: one thread per large-triangle record; appends the record index to the list
 // of every tile it overlaps (same test as the count in setup) unless the tile's occluder
-// hides it (tiles.wgsl). Order inside a tile is free: raster_tile resolves by the
-// (depth, id) key, which does not depend on order.
-// Reads: frame, records, tile_offset, tile_occluder, status. Writes: tile_fill, tile_list.
+// hides it (tiles.wgsl): narrow triangles from the front of the tile's list space, wide
+// ones (64-bit edge functions) from its back. Order inside a tile is free: raster_tile
+// resolves by the (depth, id) key, which does not depend on order.
+// Reads: frame, records, tile_offset, tile_count, tile_occluder, status.
+// Writes: tile_fill, tile_wide (entries kept at the front / back), tile_list.
 #import types
 #import dispatch
 #import fixed
@@ -15,6 +17,8 @@
 @group(0) @binding(4) var<storage, read_write> tile_list: array<u32>;
 @group(0) @binding(5) var<storage, read> status: array<u32>;
 @group(0) @binding(6) var<storage, read> tile_occluder: array<u32>;
+@group(0) @binding(7) var<storage, read> tile_count: array<u32>;
+@group(0) @binding(8) var<storage, read_write> tile_wide: array<atomic<u32>>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -28,8 +32,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         for (var tx = tb.x; tx <= tb.z; tx++) {
             let tile = u32(ty) * frame.tiles.x + u32(tx);
             if ((tile_coverage(t, tx, ty) & TILE_OVERLAP) != 0u && !occluded(t, tile_occluder[tile])) {
-                let slot = atomicAdd(&tile_fill[tile], 1u);
-                tile_list[tile_offset[tile] + slot] = r;
+                if (t.wide == 0u) {
+                    tile_list[tile_offset[tile] + atomicAdd(&tile_fill[tile], 1u)] = r;
+                } else {
+                    let back = tile_offset[tile] + tile_count[tile] - 1u;
+                    tile_list[back - atomicAdd(&tile_wide[tile], 1u)] = r;
+                }
             }
         }
     }

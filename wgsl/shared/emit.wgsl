@@ -97,11 +97,11 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
     let ext = pmax - pmin;
     // The pixel bbox is clipped to the screen, so also require narrow vertices: edge32 must
     // be exact (a huge triangle poking into a corner has a small clipped bbox).
-    let span = hi - lo;
-    if (ext.x < frame.small_dim && ext.y < frame.small_dim && max(span.x, span.y) <= NARROW_EXTENT) {
+    let narrow = max(hi.x - lo.x, hi.y - lo.y) <= NARROW_EXTENT;
+    if (ext.x < frame.small_dim && ext.y < frame.small_dim && narrow) {
         rasterize_small(v0, v1, v2, zz, bb, id);
     } else {
-        record_large(RasterTri(v0, v1, v2, id, 0u, zz, bb));
+        record_large(RasterTri(v0, v1, v2, id, select(1u, 0u, narrow), zz, bb));
     }
 }
 

@@ -120,7 +120,7 @@ struct RasterTri {
     v1: vec2i,
     v2: vec2i,
     id: u32,                // global triangle index
-    _pad: u32,
+    wide: u32,              // 1: too wide for exact 32-bit edge functions (NARROW_EXTENT)
     z: vec4f,               // xyz: NDC depth at v0, v1, v2; w: 1 / area
     bbox: vec4i,            // inclusive pixel bbox: xmin, ymin, xmax, ymax
 }
