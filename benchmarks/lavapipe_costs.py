@@ -35,19 +35,25 @@ KERNELS = {
     "one vec4 store (baseline)": "outp[g] = vec4f(f32(g));",
     "+ vec4 load, index = invocation": "outp[g] = tab[g & 1048575u];",
     "+ vec4 load, random index, cached table (64 KiB)": "outp[g] = tab[i & 4095u];",
-    "+ 3 vec4 loads, random index, cached table": "let j = i & 4095u; outp[g] = tab[j] + tab[j + 1u] + tab[j + 2u];",
+    "+ 3 vec4 loads, random index, cached table":
+        "let j = i & 4095u; outp[g] = tab[j] + tab[j + 1u] + tab[j + 2u];",
     "+ vec4 load, random index, 16 MiB table": "outp[g] = tab[i];",
-    "+ 16 vec4 loads in a loop, uniform index": "var s = vec4f(0.0); for (var k = 0u; k < n; k++) { s += tab[k]; } outp[g] = s;",
-    "+ 16 vec4 loads in a loop, per-lane index": "var s = vec4f(0.0); for (var k = 0u; k < n; k++) { s += tab[(k + i) & 4095u]; } outp[g] = s;",
+    "+ 16 vec4 loads in a loop, uniform index":
+        "var s = vec4f(0.0); for (var k = 0u; k < n; k++) { s += tab[k]; } outp[g] = s;",
+    "+ 16 vec4 loads in a loop, per-lane index":
+        "var s = vec4f(0.0); for (var k = 0u; k < n; k++) { s += tab[(k + i) & 4095u]; } outp[g] = s;",
     "+ 32 x (vec4 inverseSqrt, 2 FMAs)": f"var s = vec4f(f32(g)); {ALU} outp[g] = s;",
-    "+ the same behind a branch no lane takes": f"var s = vec4f(f32(g)); if (i == 0xffffffffu) {{ {ALU} }} outp[g] = s;",
+    "+ the same behind a branch no lane takes":
+        f"var s = vec4f(f32(g)); if (i == 0xffffffffu) {{ {ALU} }} outp[g] = s;",
     "+ the same behind a uniform branch (a value every lane shares) not taken":
         f"var s = vec4f(f32(g)); if (idx[0] == 0xffffffffu) {{ {ALU} }} outp[g] = s;",
     "+ the same as a loop behind a branch no lane takes":
         f"var s = vec4f(f32(g)); if (i == 0xffffffffu) {{ {ALU_LOOP} }} outp[g] = s;",
     "+ the straight-line code in a loop of 0 trips (1 where taken), no lane takes it":
         f"var s = vec4f(f32(g)); for (var k = 0u; k < select(0u, 1u, i == 0xffffffffu); k++) {{ {ALU} }} outp[g] = s;",
-    "+ 3 vec4 loads behind a branch no lane takes": "var s = vec4f(f32(g)); if (i == 0xffffffffu) { let j = i & 4095u; s = tab[j] + tab[j + 1u] + tab[j + 2u]; } outp[g] = s;",
+    "+ 3 vec4 loads behind a branch no lane takes":
+        "var s = vec4f(f32(g)); if (i == 0xffffffffu) { let j = i & 4095u; s = tab[j] + tab[j + 1u] + tab[j + 2u]; }"
+        " outp[g] = s;",
 }
 PROLOGUE = "_ = &tab; let g = gid.x + gid.y * 65535u * 64u; let i = idx[g]; let n = idx[0] % 1u + 16u;\n"
 

@@ -271,6 +271,27 @@ def test_every_pixel_is_written_once_by_background_or_shade(renderer, size):
     assert np.allclose(np.linalg.norm(f.normal[hit], axis=-1), 1.0, atol=1e-5)
 
 
+def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(renderer):
+    """background puts an 8-pixel block that shows one triangle on the coherent list (one
+    thread per block) and any other on the pixel list: a tiny triangle in front of one
+    pixel moves its block to the other list without changing that block's other pixels."""
+    big = np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])
+    # a one-pixel triangle around pixel (x=13, y=5) of a 64 x 16 image, nearer than big
+    cx, cy = (13.5 / 64) * 2 - 1, 1 - (5.5 / 16) * 2
+    tiny = np.array([[[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]]])
+    lit = []
+    for tris in (big, np.concatenate([big, tiny])):
+        scene = soup_scene(tris)
+        scene.nodes[0].material.shading = "phong"
+        scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
+        lit.append(renderer.render(scene, ndc_camera(64, 16), outputs=("color_linear", "triangle_id")))
+    moved = lit[1].triangle_id == 1
+    assert moved.sum() >= 1 and (lit[1].triangle_id[5, 8:16] == 0).sum() >= 6
+    same = ~moved
+    assert len(np.unique(lit[0].color_linear[..., 0])) > 100     # lit pixel by pixel
+    assert np.array_equal(lit[0].color_linear[same], lit[1].color_linear[same])
+
+
 def test_clip_list_overflow_grows_and_reruns():
     """Thousands of triangles crossing the near plane overflow the initial clip list: the
     renderer must grow it and re-run, and the result must match the reference (float64

@@ -5,7 +5,8 @@ file top to bottom is reading the pipeline:
 
     [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
     [light_vertices] -> raster -> background (writes empty pixels, lists the row blocks
-    with geometry) -> shade (those blocks only)
+    with geometry) -> shade (those blocks only: a thread per block where the block shows one
+    triangle, else a thread per pixel)
     where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
     clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
     of the large triangles), bin_scan, bin_scatter, raster_tile]
@@ -24,6 +25,7 @@ DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, bin_scatter)
 SHADE_BLOCK = 8         # pixels per row block of shade (SHADE_BLOCK in shared/outputs.wgsl)
+GRID_PIXELS, GRID_BLOCKS = 0, 4     # shade's two grids in the shade_grid buffer (outputs.wgsl)
 MAX_GROUPS = 65535
 
 
@@ -190,16 +192,20 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     steps += [
         Clear("shade_grid"),
         Clear("shade_blocks"),
+        Clear("coherent_blocks"),
         Dispatch("background", out_defines, ((
             Bind("frame"), Bind("vis"), Bind("shade_blocks"), Bind("shade_grid"), Bind("out_color"),
-            *out_binds),), linear_grid(shade_blocks(width, height))),
-        Dispatch("shade", out_defines | lighting, ((
+            *out_binds, Bind("coherent_blocks")),), linear_grid(shade_blocks(width, height))),
+    ]
+    # coherent blocks one thread per block (BLOCKS), the others one thread per pixel
+    for variant, blocks, grid in ((frozenset({"BLOCKS"}), "coherent_blocks", GRID_BLOCKS),
+                                  (frozenset(), "shade_blocks", GRID_PIXELS)):
+        steps.append(Dispatch("shade", out_defines | lighting | variant, ((
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
             Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
             Bind("clip"), *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
-            Bind("shade_blocks")),), indirect=("shade_grid", 0)),
-    ]
+            Bind(blocks)),), indirect=("shade_grid", 4 * grid)))
     return steps
 
 

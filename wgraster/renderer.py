@@ -269,9 +269,10 @@ class Renderer:
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
-        self._buffer("shade_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
-        # whole workgroups of shade (8 blocks each) read the list: pad it to a multiple of 8
-        self._buffer("shade_blocks", (-(-shade_blocks(width, height) // 8) * 8) * 4, exact=True)
+        self._buffer("shade_grid", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
+        # whole workgroups of shade (8 or 64 blocks each) read the lists: pad them to 64
+        for name in ("shade_blocks", "coherent_blocks"):
+            self._buffer(name, (-(-shade_blocks(width, height) // 64) * 64) * 4, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
                      "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):

@@ -1,9 +1,10 @@
 // background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). Writes the
 // background outputs of its empty pixels and, when any pixel of the block holds geometry,
-// appends the block to the list that shade runs over, growing shade's indirect grid.
+// appends the block to one of shade's two lists, growing that list's indirect grid: the
+// coherent list when all its covered pixels show one triangle, else the pixel list.
 // Reads: frame, vis. Writes: out_color and the requested AOVs (background pixels only),
-//        blocks (1 + block index; cleared to 0 beforehand), dispatch (shade's grid; word 3
-//        counts the list).
+//        blocks, coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch
+//        (the two grids and counts, GRID_PIXELS and GRID_BLOCKS).
 #import types
 #import dispatch
 #import color
@@ -19,6 +20,22 @@
 @group(0) @binding(6) var<storage, read_write> out_depth: array<f32>;
 @group(0) @binding(7) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(8) var<storage, read_write> out_ids: array<vec2i>;
+@group(0) @binding(9) var<storage, read_write> coherent_blocks: array<u32>;
+
+// Append block b to the coherent list or the pixel list, growing its grid.
+fn list_block(b: u32, coherent_block: bool) {
+    let grid = select(GRID_PIXELS, GRID_BLOCKS, coherent_block);
+    let k = atomicAdd(&dispatch[grid + 3u], 1u);
+    if (coherent_block) {
+        coherent_blocks[k] = b + 1u;
+    } else {
+        blocks[k] = b + 1u;
+    }
+    let per_group = select(SHADE_WG / SHADE_BLOCK, SHADE_WG, coherent_block);
+    if (k % per_group == 0u) {
+        grow_grid(grid, k / per_group + 1u);
+    }
+}
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -31,20 +48,20 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let x0 = (b % row_blocks) * SHADE_BLOCK;
     let x1 = min(x0 + SHADE_BLOCK, frame.size.x);
     var covered = false;
+    var one = true;         // every covered pixel shows the same triangle
+    var first = 0u;
     for (var x = x0; x < x1; x++) {
         let p = y * frame.size.x + x;
-        if (vis[p].y == 0u) {
+        let key = vis[p];
+        if (key.y == 0u) {
             write_background(p);
         } else {
+            one = one && (!covered || key.x == first);
             covered = true;
+            first = key.x;
         }
     }
     if (covered) {
-        let k = atomicAdd(&dispatch[3], 1u);
-        blocks[k] = b + 1u;
-        let per_group = SHADE_WG / SHADE_BLOCK;
-        if (k % per_group == 0u) {
-            grow_grid(0u, k / per_group + 1u);
-        }
+        list_block(b, one);
     }
 }

@@ -58,57 +58,82 @@ fn barycentrics(c0: vec4f, c1: vec4f, c2: vec4f, ndc: vec2f) -> vec3f {
     return b / (b.x + b.y + b.z);
 }
 
-@compute @workgroup_size(SHADE_WG)
-fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
-        @builtin(num_workgroups) nwg: vec3u) {
-    // thread -> block on background's list -> pixel
-    let entry = blocks[(wid.x + wid.y * nwg.x) * (SHADE_WG / SHADE_BLOCK) + lid / SHADE_BLOCK];
-    if (entry == 0u) {
-        return;     // the last workgroup's unused slots
-    }
-    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
-    let gid = vec2u(((entry - 1u) % row_blocks) * SHADE_BLOCK + lid % SHADE_BLOCK, (entry - 1u) / row_blocks);
-    if (gid.x >= frame.size.x) {
-        return;
-    }
-    let p = gid.y * frame.size.x + gid.x;
-    let key = vis[p];
-    if (key.y == 0u) {
-        return;     // background wrote it
-    }
-    let tri = ~key.x;
-    let f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);
-    let inst = vert_instance[f.x];
-    let mi = instances[inst].material;
-    let shading = materials[mi].shading;
+// What shading reads of a triangle: gathered once per pixel, or once per strip of pixels
+// that share the triangle.
+struct Tri {
+    id: u32,
+    f: vec3u,
+    mi: u32,
+    shading: u32,
+    p0: vec3f,
+    p1: vec3f,
+    p2: vec3f,
+    c0: vec4f,
+    c1: vec4f,
+    c2: vec4f,
+    n0: vec3f,              // world vertex normals (zero for flat shading)
+    n1: vec3f,
+    n2: vec3f,
+    face_n: vec3f,          // unit geometric normal (flipped for mirroring instances)
+    double_sided: bool,
+    lit: Lit,
+    ids: vec2i,             // triangle id within its mesh, node index
+}
 
-    let p0 = world_pos[f.x].xyz;
-    let p1 = world_pos[f.y].xyz;
-    let p2 = world_pos[f.z].xyz;
+fn load_triangle(tri: u32) -> Tri {
+    var t: Tri;
+    t.id = tri;
+    t.f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);
+    let inst = vert_instance[t.f.x];
+    t.mi = instances[inst].material;
+    t.shading = materials[t.mi].shading;
+    t.p0 = world_pos[t.f.x].xyz;
+    t.p1 = world_pos[t.f.y].xyz;
+    t.p2 = world_pos[t.f.z].xyz;
+    t.c0 = clip[t.f.x];
+    t.c1 = clip[t.f.y];
+    t.c2 = clip[t.f.z];
+    if (t.shading != SHADING_FLAT) {
+        t.n0 = world_normal[t.f.x].xyz;
+        t.n1 = world_normal[t.f.y].xyz;
+        t.n2 = world_normal[t.f.z].xyz;
+    }
+    t.face_n = normalize(cross(t.p1 - t.p0, t.p2 - t.p0)) * select(1.0, -1.0, instances[inst].mirrored != 0u);
+    t.double_sided = materials[t.mi].double_sided != 0u;
+    t.lit = materials[t.mi].lit;
+    t.ids = vec2i(i32((tri - instances[inst].tri_offset) / instances[inst].cells), i32(instances[inst].node));
+    return t;
+}
+
+// Shade pixel p at gid, covered by triangle t.
+fn shade_pixel(p: u32, gid: vec2u, t: Tri) {
+    let f = t.f;
+    let p0 = t.p0;
+    let p1 = t.p1;
+    let p2 = t.p2;
+    let c0 = t.c0;
+    let c1 = t.c1;
+    let c2 = t.c2;
     let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
                     1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
-    let c0 = clip[f.x];
-    let c1 = clip[f.y];
-    let c2 = clip[f.z];
     let b = barycentrics(c0, c1, c2, ndc);
     let pos = b.x * p0 + b.y * p1 + b.z * p2;
 
-    var face_n = normalize(cross(p1 - p0, p2 - p0)) * select(1.0, -1.0, instances[inst].mirrored != 0u);
     // A visible back face of a double-sided material is lit from its own side.
-    let flip = materials[mi].double_sided != 0u && dot(face_n, view_dir(pos)) < 0.0;
+    let flip = t.double_sided && dot(t.face_n, view_dir(pos)) < 0.0;
     let sgn = select(1.0, -1.0, flip);
-    face_n = face_n * sgn;
+    let face_n = t.face_n * sgn;
 
     var n = face_n;
     var at = (p0 + p1 + p2) / 3.0;
-    if (shading != SHADING_FLAT) {
-        let ni = b.x * world_normal[f.x].xyz + b.y * world_normal[f.y].xyz + b.z * world_normal[f.z].xyz;
+    if (t.shading != SHADING_FLAT) {
+        let ni = b.x * t.n0 + b.y * t.n1 + b.z * t.n2;
         n = select(face_n, normalize(ni) * sgn, dot(ni, ni) > 1e-20);
         at = pos;
     }
-    var lit = materials[mi].lit;
+    var lit = t.lit;
 #ifdef DETAIL
-    let m = materials[mi];
+    let m = materials[t.mi];
     if (any(m.maps >= vec4i(0)) || m.relief_map >= 0) {
         let t0 = uvs[f.x];
         let t1 = uvs[f.y];
@@ -140,12 +165,68 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     }
 #endif
     var radiance = illuminate(lit, at, n, pos, face_n);
-    if (shading == SHADING_GOURAUD) {
+    if (t.shading == SHADING_GOURAUD) {
         let side = select(0u, 1u, flip);
         radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +
                    b.z * vertex_color[2u * f.z + side].rgb;
     }
     out_color[p] = pack4x8unorm(vec4f(linear_to_srgb(radiance), 1.0));
-    let ids = vec2i(i32((tri - instances[inst].tri_offset) / instances[inst].cells), i32(instances[inst].node));
-    write_aovs(p, vec4f(radiance, 1.0), -(frame.view * vec4f(pos, 1.0)).z, n, ids);
+    write_aovs(p, vec4f(radiance, 1.0), -(frame.view * vec4f(pos, 1.0)).z, n, t.ids);
 }
+
+// thread -> entry of background's list -> its block's index
+fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
+    return blocks[(wid.x + wid.y * nwg.x) * (SHADE_WG / threads_per_block) + lid / threads_per_block];
+}
+
+#ifdef BLOCKS
+// Coherent blocks (all covered pixels show one triangle): one thread per block, which
+// gathers the triangle once and shades each covered pixel.
+@compute @workgroup_size(SHADE_WG)
+fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
+        @builtin(num_workgroups) nwg: vec3u) {
+    let entry = listed_block(lid, wid, nwg, 1u);
+    if (entry == 0u) {
+        return;     // the last workgroup's unused slots
+    }
+    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
+    let y = (entry - 1u) / row_blocks;
+    let x0 = ((entry - 1u) % row_blocks) * SHADE_BLOCK;
+    var tri = 0u;
+    var covered = array<bool, SHADE_BLOCK>();
+    for (var k = 0u; k < SHADE_BLOCK; k++) {
+        if (x0 + k < frame.size.x) {
+            let key = vis[y * frame.size.x + x0 + k];
+            covered[k] = key.y != 0u;
+            tri = select(tri, ~key.x, key.y != 0u);
+        }
+    }
+    let t = load_triangle(tri);
+    for (var k = 0u; k < SHADE_BLOCK; k++) {
+        if (covered[k]) {
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), t);
+        }
+    }
+}
+#else
+// Other blocks: one thread per pixel.
+@compute @workgroup_size(SHADE_WG)
+fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
+        @builtin(num_workgroups) nwg: vec3u) {
+    let entry = listed_block(lid, wid, nwg, SHADE_BLOCK);
+    if (entry == 0u) {
+        return;     // the last workgroup's unused slots
+    }
+    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
+    let gid = vec2u(((entry - 1u) % row_blocks) * SHADE_BLOCK + lid % SHADE_BLOCK, (entry - 1u) / row_blocks);
+    if (gid.x >= frame.size.x) {
+        return;
+    }
+    let p = gid.y * frame.size.x + gid.x;
+    let key = vis[p];
+    if (key.y == 0u) {
+        return;     // background wrote it
+    }
+    shade_pixel(p, gid, load_triangle(~key.x));
+}
+#endif

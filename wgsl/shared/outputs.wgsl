@@ -3,11 +3,16 @@
 // OUT_IDS); the including pass declares out_linear, out_depth, out_normal and out_ids.
 
 // Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold
-// any geometry, and shade runs one thread per pixel of those blocks only (a CPU backend
-// runs every instruction of a SIMD group, so pixels of the background would pay for all of
-// shading).
+// any geometry, and shade runs over those blocks only (a CPU backend runs every instruction
+// of a SIMD group, so pixels of the background would pay for all of shading). Blocks whose
+// covered pixels all show one triangle go on the coherent list, shaded one thread per
+// block with the triangle gathered once (the BLOCKS variant of shade); the others are
+// shaded one thread per pixel.
 const SHADE_BLOCK: u32 = 8u;
-const SHADE_WG: u32 = 64u;      // shade's workgroup: SHADE_WG / SHADE_BLOCK blocks
+const SHADE_WG: u32 = 64u;      // shade's workgroup size
+// words of the grids buffer: per list (pixel blocks, coherent blocks) x, y, z and a count
+const GRID_PIXELS: u32 = 0u;
+const GRID_BLOCKS: u32 = 4u;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
