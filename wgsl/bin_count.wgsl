@@ -22,15 +22,15 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     }
     let t = records[r];
     let tb = tile_range(t.bbox);
-    let key = occluder_key(t);
     for (var ty = tb.y; ty <= tb.w; ty++) {
         for (var tx = tb.x; tx <= tb.z; tx++) {
             let cov = tile_coverage(t, tx, ty);
             let tile = u32(ty) * frame.tiles.x + u32(tx);
-            if ((cov & TILE_OVERLAP) != 0u) {
+            if ((cov.flags & TILE_OVERLAP) != 0u) {
                 atomicAdd(&tile_count[tile], 1u);
             }
-            if ((cov & TILE_COVERED) != 0u && key > atomicLoad(&tile_occluder[tile])) {
+            let key = occluder_key(cov);
+            if ((cov.flags & TILE_COVERED) != 0u && key > atomicLoad(&tile_occluder[tile])) {
                 atomicMax(&tile_occluder[tile], key);
             }
         }

@@ -31,7 +31,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     for (var ty = tb.y; ty <= tb.w; ty++) {
         for (var tx = tb.x; tx <= tb.z; tx++) {
             let tile = u32(ty) * frame.tiles.x + u32(tx);
-            if ((tile_coverage(t, tx, ty) & TILE_OVERLAP) != 0u && !occluded(t, tile_occluder[tile])) {
+            let cov = tile_coverage(t, tx, ty);
+            if ((cov.flags & TILE_OVERLAP) != 0u && !occluded(cov, tile_occluder[tile])) {
                 if (t.wide == 0u) {
                     tile_list[tile_offset[tile] + atomicAdd(&tile_fill[tile], 1u)] = r;
                 } else {

@@ -5,8 +5,10 @@
 // that covers every pixel centre of the tile (tile_occluder, stored as ~bits so that a
 // zero-filled buffer means "none" and atomicMax keeps the nearest); bin_scatter leaves out
 // of a tile's list every triangle whose nearest depth lies beyond it, since that triangle
-// cannot win any of the tile's pixels. Both bounds are the triangle's vertex depths widened
-// by DEPTH_SLACK, which covers the rounding of depth_at at any pixel inside it.
+// cannot win any of the tile's pixels. Both bounds are the triangle's depth range over the
+// part of the tile it can cover (its depth plane at that rectangle's corners, within its
+// vertex depths), widened by DEPTH_SLACK, which covers the rounding of depth_at at any
+// pixel inside it.
 
 // Inclusive tile range covered by a pixel bbox.
 fn tile_range(bb: vec4i) -> vec4i {
@@ -22,7 +24,13 @@ fn tile_range(bb: vec4i) -> vec4i {
 const TILE_OVERLAP: u32 = 1u;
 const TILE_COVERED: u32 = 2u;
 
-fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> u32 {
+struct TileCover {
+    flags: u32,     // TILE_OVERLAP | TILE_COVERED
+    near: f32,      // depth range of the triangle over the part of the tile it can cover
+    far: f32,
+}
+
+fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> TileCover {
     let ts = i32(TILE);
     let tile_lo = vec2i(tx * ts, ty * ts);
     let tile_hi = min(tile_lo + vec2i(ts - 1), vec2i(frame.size) - vec2i(1));
@@ -30,30 +38,42 @@ fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> u32 {
     let hi = min(tile_hi, t.bbox.zw);
     let c = array<vec2i, 4>(pixel_centre(lo.x, lo.y), pixel_centre(hi.x, lo.y),
                             pixel_centre(lo.x, hi.y), pixel_centre(hi.x, hi.y));
+    // edge functions (v0, v1), (v1, v2), (v2, v0) at the four corners
     let a = array<vec2i, 3>(t.v0, t.v1, t.v2);
+    var e: array<array<i64, 4>, 3>;
     var overlap = true;
     var covered = all(lo == tile_lo) & all(hi == tile_hi);
     for (var k = 0u; k < 3u; k++) {
         let p = a[k];
         let q = a[(k + 1u) % 3u];
         let b = edge_bias(p, q);
-        let e = array<i64, 4>(edge(p, q, c[0]), edge(p, q, c[1]), edge(p, q, c[2]), edge(p, q, c[3]));
-        overlap = overlap & (max(max(e[0], e[1]), max(e[2], e[3])) - b >= 0li);
-        covered = covered & (min(min(e[0], e[1]), min(e[2], e[3])) - b >= 0li);
+        e[k] = array<i64, 4>(edge(p, q, c[0]), edge(p, q, c[1]), edge(p, q, c[2]), edge(p, q, c[3]));
+        overlap = overlap & (max(max(e[k][0], e[k][1]), max(e[k][2], e[k][3])) - b >= 0li);
+        covered = covered & (min(min(e[k][0], e[k][1]), min(e[k][2], e[k][3])) - b >= 0li);
     }
-    return select(0u, TILE_OVERLAP, overlap) | select(0u, TILE_COVERED, overlap & covered);
+    // the depth plane (depth_at without its clamp) at the corners: e1 = edge(v2, v0), e2 = edge(v0, v1)
+    var near = max(max(t.z.x, t.z.y), t.z.z);
+    var far = min(min(t.z.x, t.z.y), t.z.z);
+    for (var j = 0u; j < 4u; j++) {
+        let d = t.z.x + (f32(e[2][j]) * (t.z.y - t.z.x) + f32(e[0][j]) * (t.z.z - t.z.x)) * t.z.w;
+        near = min(near, d);
+        far = max(far, d);
+    }
+    near = max(near, min(min(t.z.x, t.z.y), t.z.z));
+    far = min(far, max(max(t.z.x, t.z.y), t.z.z));
+    return TileCover(select(0u, TILE_OVERLAP, overlap) | select(0u, TILE_COVERED, overlap & covered),
+                     near, far);
 }
 
 const DEPTH_SLACK: f32 = 1.0 / 65536.0;
 
-// Occluder key of a triangle that covers a tile: ~bits of its widened far depth. (Parts
-// beyond the far plane are dropped, but anything behind such an occluder is too.)
-fn occluder_key(t: RasterTri) -> u32 {
-    return ~bitcast<u32>(max(max(t.z.x, t.z.y), t.z.z) + DEPTH_SLACK);
+// Occluder key of a triangle that covers a tile: ~bits of its widened far depth there.
+// (Parts beyond the far plane are dropped, but anything behind such an occluder is too.)
+fn occluder_key(cover: TileCover) -> u32 {
+    return ~bitcast<u32>(cover.far + DEPTH_SLACK);
 }
 
 // Whether a triangle lies entirely behind a tile's occluder (key 0: the tile has none).
-fn occluded(t: RasterTri, occluder: u32) -> bool {
-    let near = max(min(min(t.z.x, t.z.y), t.z.z) - DEPTH_SLACK, 0.0);
-    return ~bitcast<u32>(near) < occluder;
+fn occluded(cover: TileCover, occluder: u32) -> bool {
+    return ~bitcast<u32>(max(cover.near - DEPTH_SLACK, 0.0)) < occluder;
 }
