@@ -54,6 +54,57 @@ def test_occlusion_culling_keeps_every_visible_pixel(request, which, seed):
     assert kept < 0.5 * count, (kept, count)
 
 
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_tilted_layers_are_culled_by_their_depth_over_each_tile(request, which):
+    """Parallel tilted layers (depth 0.1 + 0.01 i + 0.06 x): each spans more depth across
+    the screen than six layers' spacing, but little across one tile, so only per-tile depth
+    bounds cull most of the entries. They never come within 0.01 of each other, so the
+    nearest fragment is never a matter of rounding and must match the reference."""
+    renderer = request.getfixturevalue(which)
+    rng = np.random.default_rng(11)
+    n = 40
+    centre = rng.uniform(-0.6, 0.6, (n, 1, 2))
+    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
+    xy = np.round((centre + 1.4 * np.stack([np.cos(angle), np.sin(angle)], -1)) * 1024) / 1024
+    z = 0.1 + 0.01 * rng.permutation(n)[:, None] + 0.06 * xy[..., 0]
+    tris = np.concatenate([xy, z[..., None]], -1)
+    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), outputs=("triangle_id",))
+    ref = rasterize(np.concatenate([tris, np.ones((n, 3, 1))], -1).astype(np.float32), W, H)
+    if not np.array_equal(frame.triangle_id, ref.ids):
+        path = save_diff(f"tilted_{which}", frame.triangle_id, ref.ids)
+        pytest.fail(f"{np.sum(frame.triangle_id != ref.ids)} pixels differ from the reference; diff: {path}")
+    count, kept = list_entries(renderer)
+    assert kept < 0.25 * count, (kept, count)
+
+
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_culling_changes_no_pixel_of_intersecting_tilted_triangles(request, which):
+    """Large triangles tilted every way, crossing each other inside tiles (so a triangle can
+    be behind a tile's occluder at one corner and in front of it at another): the same
+    renderer with occlusion culling off gives the reference answer with its own arithmetic,
+    and culling must change no id and no depth."""
+    renderer = request.getfixturevalue(which)
+    rng = np.random.default_rng(12)
+    n = 50
+    centre = rng.uniform(-0.7, 0.7, (n, 1, 2))
+    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
+    xy = centre + 1.2 * np.stack([np.cos(angle), np.sin(angle)], -1)
+    z = rng.uniform(0.05, 0.95, (n, 3))
+    scene = soup_scene(np.concatenate([xy, z[..., None]], -1))
+    frames = []
+    for cull in (False, True):
+        renderer.occlusion_culling = cull
+        try:
+            frames.append(renderer.render(scene, ndc_camera(W, H), outputs=("triangle_id", "depth")))
+        finally:
+            renderer.occlusion_culling = True
+        if cull:
+            count, kept = list_entries(renderer)
+            assert kept < 0.9 * count, (kept, count)
+    assert np.array_equal(frames[0].triangle_id, frames[1].triangle_id)
+    assert np.array_equal(frames[0].depth, frames[1].depth)
+
+
 def test_nothing_is_culled_without_a_covering_triangle(renderer):
     """Thin slivers cover no tile whole: every counted entry is kept."""
     rng = np.random.default_rng(4)

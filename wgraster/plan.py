@@ -106,7 +106,7 @@ def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: in
 
 
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
-            label: str) -> list[Step]:
+            label: str, binning: frozenset[str]) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
     visibility target. Setup sizes the clip and bin_count grids as it fills their lists;
     bin_scan sizes bin_scatter's and raster_tile's."""
@@ -130,7 +130,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
                 frame, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
                 Bind(clip), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
                 (vis,)), indirect=("clip_grid", 0), label=label + "clip"),
-            Dispatch("bin_count", frozenset(), ((
+            Dispatch("bin_count", binning, ((
                 frame, Bind("records"), Bind("tile_count"), Bind("tile_occluder"), Bind("status")),),
                 indirect=("dispatch", 4 * DISPATCH_BIN_COUNT), label=label + "bin_count"),
             Dispatch("bin_scan", frozenset(), ((
@@ -152,7 +152,8 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
-               shadows: list[ShadowMap], features: frozenset[str], generated: int) -> list[Step]:
+               shadows: list[ShadowMap], features: frozenset[str], generated: int,
+               occlusion_culling: bool = True) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
@@ -160,7 +161,9 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
     ``SPOT_LIGHTS``, ``DETAIL``); shading
     passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
-    ``generated``: vertices the tessellate pass computes (geometric displacement) first."""
+    ``generated``: vertices the tessellate pass computes (geometric displacement) first.
+    ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists."""
+    binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
     lighting = features | ({"SHADOWS"} if shadows else set())
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
@@ -177,7 +180,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices,
                                     "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
-            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ")
+            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
+                             binning)
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
@@ -186,7 +190,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
-        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "")
+        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", binning)
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [

@@ -39,10 +39,13 @@ class Renderer:
     ``vis64``: force (True) or forbid (False) the 64-bit-atomic visibility buffer.
     ``small_dim``: triangles whose pixel bounding box is at most this many pixels wide and tall
     are rasterized one per thread; larger ones go through the tiles.
+    ``occlusion_culling``: leave large triangles that lie behind a tile's nearest covering
+    triangle out of that tile's list (same pixels; the attribute can be changed between
+    renders, for A/B timing).
     """
 
     def __init__(self, device: str | None = None, *, vis64: bool | None = None,
-                 small_dim: int = 16, chunk_triangles: int = MAX_CHUNK):
+                 small_dim: int = 16, chunk_triangles: int = MAX_CHUNK, occlusion_culling: bool = True):
         if not 0 <= small_dim <= 120:
             raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         if not 1 <= chunk_triangles <= MAX_CHUNK:
@@ -51,6 +54,7 @@ class Renderer:
         self.info: DeviceInfo
         self.pipelines = PipelineCache(self.device)
         self.small_dim = int(small_dim)
+        self.occlusion_culling = bool(occlusion_culling)
         self.chunk_triangles = int(chunk_triangles)
         self.record_capacity = 1 << 12
         self.list_capacity = 1 << 14
@@ -416,7 +420,7 @@ class Renderer:
                 ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud, maps, features, self._num_generated)
+                               gouraud, maps, features, self._num_generated, self.occlusion_culling)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:

@@ -2,6 +2,8 @@
 // clip): counts the record into every tile it overlaps and, where it covers a whole tile,
 // offers itself as that tile's occluder (tiles.wgsl). Kept out of setup, whose SIMD lanes
 // mostly rasterize small triangles: a CPU backend would run this loop for all of them.
+// NO_OCCLUSION_CULLING (Renderer(occlusion_culling=False)) offers no occluders, so
+// bin_scatter keeps every entry.
 // Reads: frame, records, status. Writes: tile_count, tile_occluder.
 #import types
 #import dispatch
@@ -29,10 +31,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
             if ((cov.flags & TILE_OVERLAP) != 0u) {
                 atomicAdd(&tile_count[tile], 1u);
             }
+#ifndef NO_OCCLUSION_CULLING
             let key = occluder_key(cov);
             if ((cov.flags & TILE_COVERED) != 0u && key > atomicLoad(&tile_occluder[tile])) {
                 atomicMax(&tile_occluder[tile], key);
             }
+#endif
         }
     }
 }
