@@ -14,9 +14,9 @@ W, H = 320, 240
 
 def layers(rng: np.random.Generator, n: int) -> np.ndarray:
     """n large triangles (each covers a good part of the screen) at distinct constant depths
-    in random order, plus an exact copy of the nearest one (same depth, higher id: it loses
-    every pixel, but must not be culled by the original, nor the original by it) and a copy
-    one float32 step behind it."""
+    in random order, plus an exact copy of the nearest one (same depth, higher id, so it
+    loses every pixel: culling the original because of its copy would show) and a copy one
+    float32 step behind it (culling the original because of that one would show too)."""
     centre = rng.uniform(-0.8, 0.8, (n, 1, 2))
     angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
     xy = centre + 1.3 * np.stack([np.cos(angle), np.sin(angle)], -1)

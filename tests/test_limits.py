@@ -1,10 +1,11 @@
 """Limits: ten million triangles at 1080p render completely (several setup chunks, buffers
-close to the storage-binding limit), checked against the grid's analytic coverage."""
+close to the storage-binding limit), checked against the grid's analytic coverage; an
+indirect grid past 65,535 workgroups (two rows) shades every block."""
 
 from __future__ import annotations
 
 import numpy as np
-from conftest import ndc_camera
+from conftest import ndc_camera, soup_scene
 
 import wgraster as wr
 
@@ -43,3 +44,31 @@ def test_ten_million_triangles_at_1080p(renderer):
     margin = 0.02
     sure = inside & (np.abs(u - v) > margin) & (np.minimum(u, 1 - u) > margin) & (np.minimum(v, 1 - v) > margin)
     assert sure.sum() > 1_000_000 and np.array_equal(ids[sure], want[sure])
+
+
+def test_shade_grid_with_two_rows_of_workgroups(renderer):
+    """3840 x 1152 covered by 4-pixel-wide slivers: every 8-pixel block shows two of them, so
+    all 552,960 blocks go on shade's pixel list, whose grid (8 blocks per workgroup) needs a
+    second row of workgroups past 65,535. Every pixel is shaded: the second row's workgroups
+    find their blocks (and the rest of that row reads past the list's end as empty)."""
+    w, h = 3840, 1152
+    xs = 2 * np.arange(0, w + 1, 4) / w - 1
+    q = len(xs) - 1
+    x0, x1 = xs[:-1], xs[1:]
+    tris = np.concatenate([
+        np.stack([np.stack([x0, np.full(q, -1.0)], -1), np.stack([x1, np.full(q, -1.0)], -1),
+                  np.stack([x1, np.full(q, 1.0)], -1)], 1),
+        np.stack([np.stack([x0, np.full(q, -1.0)], -1), np.stack([x1, np.full(q, 1.0)], -1),
+                  np.stack([x0, np.full(q, 1.0)], -1)], 1)])
+    tris = np.concatenate([tris, np.full(tris.shape[:2] + (1,), 0.5)], -1)
+    scene = soup_scene(tris)
+    scene.background = (0.0, 0.0, 0.0, 0.0)
+    scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
+    f = renderer.render(scene, ndc_camera(w, h), outputs=("color", "triangle_id"))
+    grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
+    assert grid[3] == w // 8 * h and grid[7] == 0          # all on the pixel list
+    assert grid[1] == 2                                     # two rows of workgroups
+    assert (f.triangle_id >= 0).all()
+    sliver = (np.arange(w) // 4)[None, :]
+    assert np.all((f.triangle_id == sliver) | (f.triangle_id == sliver + q))
+    assert (f.color[..., 3] == 255).all() and (f.color[..., :3].sum(-1) > 0).all()

@@ -248,30 +248,48 @@ def test_empty_scene_renders_background(renderer):
     assert np.isinf(f.depth).all() and (f.triangle_id == -1).all() and (f.normal == 0).all()
 
 
+def shade_lists(renderer) -> tuple[int, int]:
+    """Lengths of the pixel list and the coherent list of the last frame's background pass."""
+    grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
+    return int(grid[3]), int(grid[7])
+
+
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
 @pytest.mark.parametrize("size", [(37, 29), (64, 8), (3, 5)])
-def test_every_pixel_is_written_once_by_background_or_shade(renderer, size):
+def test_every_pixel_gets_its_outputs_from_background_or_shade(request, which, size):
     """background writes the empty pixels and lists the 8-pixel row blocks holding geometry;
     shade writes the rest. At widths that are not a multiple of 8, with blocks that are
-    partly covered, fully covered and empty, every output is right at every pixel."""
+    partly covered, fully covered and empty, every pixel has the right outputs: background
+    values where empty, and where covered the triangle's id, its depth and, flat shaded at
+    constant depth, one colour per triangle."""
+    renderer = request.getfixturevalue(which)
     w, h = size
     rng = np.random.default_rng(w)
     tris = np.concatenate([rng.uniform(-1.2, 1.2, (6, 3, 2)), np.repeat(rng.uniform(0.1, 0.9, (6, 1, 1)), 3, 1)], -1)
     scene = soup_scene(tris)
     scene.background = (0.2, 0.4, 0.6, 1.0)
-    scene.add(wr.DirectionalLight(direction=(0, 0, 1)))
+    scene.add(wr.DirectionalLight(direction=(0.3, 0.2, -1)))
     f = renderer.render(scene, ndc_camera(w, h), outputs=wr.OUTPUTS)
     ref = rasterize(np.concatenate([tris, np.ones((6, 3, 1))], -1).astype(np.float32), w, h)
     assert np.array_equal(f.triangle_id, ref.ids)
     bg, hit = ref.ids < 0, ref.ids >= 0
     assert bg.any() and hit.any()
-    assert (f.color[bg] == np.round(np.array([0.2, 0.4, 0.6, 1.0]) * 255)).all()
+    background = np.round(np.array([0.2, 0.4, 0.6, 1.0]) * 255)
+    assert (f.color[bg] == background).all()
     assert np.isinf(f.depth[bg]).all() and (f.normal[bg] == 0).all() and (f.instance_id[bg] == -1).all()
     assert np.allclose(f.color_linear[bg][:, 3], 1.0)
-    assert np.isfinite(f.depth[hit]).all() and (f.instance_id[hit] == 0).all()
+    assert np.allclose(f.depth[hit], -tris[ref.ids[hit], 0, 2], atol=1e-6)
+    assert (f.instance_id[hit] == 0).all()
     assert np.allclose(np.linalg.norm(f.normal[hit], axis=-1), 1.0, atol=1e-5)
+    for k in np.unique(ref.ids[hit]):
+        colours = f.color[ref.ids == k]
+        assert (colours == colours[0]).all() and (colours[:, 3] == 255).all()
+        assert not (colours[0] == background).all()
+    assert sum(shade_lists(renderer)) > 0
 
 
-def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(renderer):
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
     """background puts an 8-pixel block that shows one triangle on the coherent list (one
     thread per block) and any other on the pixel list: a tiny triangle in front of one
     pixel moves its block to the other list without changing that block's other pixels."""
@@ -279,12 +297,16 @@ def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(renderer):
     # a one-pixel triangle around pixel (x=13, y=5) of a 64 x 16 image, nearer than big
     cx, cy = (13.5 / 64) * 2 - 1, 1 - (5.5 / 16) * 2
     tiny = np.array([[[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]]])
-    lit = []
+    renderer = request.getfixturevalue(which)
+    lit, lists = [], []
     for tris in (big, np.concatenate([big, tiny])):
         scene = soup_scene(tris)
         scene.nodes[0].material.shading = "phong"
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         lit.append(renderer.render(scene, ndc_camera(64, 16), outputs=("color_linear", "triangle_id")))
+        lists.append(shade_lists(renderer))
+    # 8 x 16 blocks: all coherent at first; then the tiny triangle's block(s) on the pixel list
+    assert lists[0] == (0, 128) and 1 <= lists[1][0] <= 2 and sum(lists[1]) == 128
     moved = lit[1].triangle_id == 1
     assert moved.sum() >= 1 and (lit[1].triangle_id[5, 8:16] == 0).sum() >= 6
     same = ~moved

@@ -23,9 +23,10 @@ from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
 
-WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, bin_scatter)
+WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, clip, bin_count,
+                        # bin_scatter, background)
 SHADE_BLOCK = 8         # pixels per row block of shade (SHADE_BLOCK in shared/outputs.wgsl)
-GRID_PIXELS, GRID_BLOCKS = 0, 4     # shade's two grids in the shade_grid buffer (outputs.wgsl)
+GRID_PIXELS, GRID_COHERENT = 0, 4   # shade's two grids in the shade_grid buffer (outputs.wgsl)
 MAX_GROUPS = 65535
 
 
@@ -108,8 +109,9 @@ def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: in
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
             label: str, binning: frozenset[str]) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
-    visibility target. Setup sizes the clip and bin_count grids as it fills their lists;
-    bin_scan sizes bin_scatter's and raster_tile's."""
+    visibility target. Setup sizes the clip grid as it fills the clip list, setup and clip
+    size the bin_count grid as they add records, bin_scan sizes bin_scatter's and
+    raster_tile's."""
     steps: list[Step] = []
     for i, (_, count) in enumerate(chunks):
         steps += [
@@ -195,15 +197,15 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [
         Clear("shade_grid"),
-        Clear("shade_blocks"),
+        Clear("pixel_blocks"),
         Clear("coherent_blocks"),
         Dispatch("background", out_defines, ((
-            Bind("frame"), Bind("vis"), Bind("shade_blocks"), Bind("shade_grid"), Bind("out_color"),
-            *out_binds, Bind("coherent_blocks")),), linear_grid(shade_blocks(width, height))),
+            Bind("frame"), Bind("vis"), Bind("pixel_blocks"), Bind("shade_grid"), Bind("out_color"),
+            *out_binds, Bind("coherent_blocks")),), linear_grid(row_blocks(width, height))),
     ]
-    # coherent blocks one thread per block (BLOCKS), the others one thread per pixel
-    for variant, blocks, grid in ((frozenset({"BLOCKS"}), "coherent_blocks", GRID_BLOCKS),
-                                  (frozenset(), "shade_blocks", GRID_PIXELS)):
+    # coherent blocks one thread per block (COHERENT), the others one thread per pixel
+    for variant, blocks, grid in ((frozenset({"COHERENT"}), "coherent_blocks", GRID_COHERENT),
+                                  (frozenset(), "pixel_blocks", GRID_PIXELS)):
         steps.append(Dispatch("shade", out_defines | lighting | variant, ((
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
@@ -213,7 +215,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     return steps
 
 
-def shade_blocks(width: int, height: int) -> int:
+def row_blocks(width: int, height: int) -> int:
     """Row blocks of SHADE_BLOCK pixels in the image (background's threads)."""
     return -(-width // SHADE_BLOCK) * height
 

@@ -13,7 +13,7 @@ from . import packing as pk
 from .camera import Camera
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
-from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan, shade_blocks
+from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan, row_blocks
 from .scene import AreaLight, Material, PointLight, Scene, SpotLight
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
@@ -274,9 +274,9 @@ class Renderer:
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("shade_grid", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
-        # whole workgroups of shade (8 or 64 blocks each) read the lists: pad them to 64
-        for name in ("shade_blocks", "coherent_blocks"):
-            self._buffer(name, (-(-shade_blocks(width, height) // 64) * 64) * 4, exact=True)
+        # shade's two lists of row blocks (it reads past their ends as 0)
+        for name in ("pixel_blocks", "coherent_blocks"):
+            self._buffer(name, row_blocks(width, height) * 4, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
                      "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):

@@ -3,8 +3,9 @@
 // appends the block to one of shade's two lists, growing that list's indirect grid: the
 // coherent list when all its covered pixels show one triangle, else the pixel list.
 // Reads: frame, vis. Writes: out_color and the requested AOVs (background pixels only),
-//        blocks, coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch
-//        (the two grids and counts, GRID_PIXELS and GRID_BLOCKS).
+//        pixel_blocks, coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch
+//        (the shade_grid buffer, named for grow_grid: the two grids and list lengths at
+//        GRID_PIXELS and GRID_COHERENT).
 #import types
 #import dispatch
 #import color
@@ -13,7 +14,7 @@
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> vis: array<vec2u>;
-@group(0) @binding(2) var<storage, read_write> blocks: array<u32>;
+@group(0) @binding(2) var<storage, read_write> pixel_blocks: array<u32>;
 @group(0) @binding(3) var<storage, read_write> dispatch: array<atomic<u32>>;
 @group(0) @binding(4) var<storage, read_write> out_color: array<u32>;
 @group(0) @binding(5) var<storage, read_write> out_linear: array<vec4f>;
@@ -24,12 +25,12 @@
 
 // Append block b to the coherent list or the pixel list, growing its grid.
 fn list_block(b: u32, coherent_block: bool) {
-    let grid = select(GRID_PIXELS, GRID_BLOCKS, coherent_block);
+    let grid = select(GRID_PIXELS, GRID_COHERENT, coherent_block);
     let k = atomicAdd(&dispatch[grid + 3u], 1u);
     if (coherent_block) {
         coherent_blocks[k] = b + 1u;
     } else {
-        blocks[k] = b + 1u;
+        pixel_blocks[k] = b + 1u;
     }
     let per_group = select(SHADE_WG / SHADE_BLOCK, SHADE_WG, coherent_block);
     if (k % per_group == 0u) {

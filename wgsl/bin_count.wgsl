@@ -4,7 +4,7 @@
 // mostly rasterize small triangles: a CPU backend would run this loop for all of them.
 // NO_OCCLUSION_CULLING (Renderer(occlusion_culling=False)) offers no occluders, so
 // bin_scatter keeps every entry.
-// Reads: frame, records, status. Writes: tile_count, tile_occluder.
+// Reads: frame, records, status, tile_occluder. Writes: tile_count, tile_occluder.
 #import types
 #import dispatch
 #import fixed

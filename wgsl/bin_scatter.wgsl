@@ -1,5 +1,5 @@
 // bin_scatter: one thread per large-triangle record; appends the record index to the list
-// of every tile it overlaps (same test as the count in setup) unless the tile's occluder
+// of every tile it overlaps (same test as the count in bin_count) unless the tile's occluder
 // hides it (tiles.wgsl): narrow triangles from the front of the tile's list space, wide
 // ones (64-bit edge functions) from its back. Order inside a tile is free: raster_tile
 // resolves by the (depth, id) key, which does not depend on order.

@@ -1,7 +1,8 @@
-// clip: one thread per triangle on setup's clip list (grid sized by setup) (those crossing the near plane or the
-// guard band): Sutherland-Hodgman against those planes in homogeneous space, then the
-// resulting fan of triangles is emitted like setup's (same id for every piece).
-// Reads: frame, chunk, faces, vert_instance, instances, materials, clip, clip_list, status.
+// clip: one thread per triangle on setup's clip list, the triangles crossing the near plane
+// or the guard band (setup sizes this grid): Sutherland-Hodgman against those planes in
+// homogeneous space, then the resulting fan of triangles is emitted like setup's (same id
+// for every piece).
+// Reads: frame, faces, vert_instance, instances, materials, clip, clip_list, status.
 // Writes: vis (small pieces), records, status, dispatch (bin_count grid).
 #import types
 #import dispatch

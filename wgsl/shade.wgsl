@@ -1,5 +1,7 @@
-// shade: one thread per pixel of the row blocks that background listed (those holding any
-// geometry); deferred material evaluation from the visibility buffer.
+// shade: deferred material evaluation from the visibility buffer, over the row blocks that
+// background listed (those holding any geometry): the COHERENT variant runs one thread per
+// block whose covered pixels all show one triangle (gathered once for the block), the other
+// one thread per pixel of the remaining blocks.
 //   key -> triangle -> perspective-correct barycentrics (solved in homogeneous clip space,
 //   so near-clipped triangles interpolate correctly) -> position and normal -> lights.
 //   Lighting is evaluated once per pixel whatever the mode (a CPU SIMD backend runs every
@@ -8,7 +10,8 @@
 //   interpolates the vertex colours of light_vertices.
 // Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
 //        world_normal, vertex_color, clip, shadow_views, shadow_maps, uvs, textures, texels,
-//        blocks (1 + block index per entry, 0 = none; the grid comes from background).
+//        blocks (coherent_blocks or pixel_blocks: 1 + block index per entry, 0 past the
+//        end; the grid comes from background).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
 //   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
 //   barycentrics at the neighbouring pixel centres.
@@ -58,8 +61,7 @@ fn barycentrics(c0: vec4f, c1: vec4f, c2: vec4f, ndc: vec2f) -> vec3f {
     return b / (b.x + b.y + b.z);
 }
 
-// What shading reads of a triangle: gathered once per pixel, or once per strip of pixels
-// that share the triangle.
+// What shading reads of a triangle: gathered once per pixel, or once per coherent block.
 struct Tri {
     id: u32,
     f: vec3u,
@@ -174,12 +176,14 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri) {
     write_aovs(p, vec4f(radiance, 1.0), -(frame.view * vec4f(pos, 1.0)).z, n, t.ids);
 }
 
-// thread -> entry of background's list -> its block's index
+// thread -> entry of background's list (1 + block index), 0 past the list's end (the grid
+// covers whole workgroups, and whole rows of them once it has more than one row)
 fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
-    return blocks[(wid.x + wid.y * nwg.x) * (SHADE_WG / threads_per_block) + lid / threads_per_block];
+    let i = (wid.x + wid.y * nwg.x) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
+    return select(0u, blocks[min(i, arrayLength(&blocks) - 1u)], i < arrayLength(&blocks));
 }
 
-#ifdef BLOCKS
+#ifdef COHERENT
 // Coherent blocks (all covered pixels show one triangle): one thread per block, which
 // gathers the triangle once and shades each covered pixel.
 @compute @workgroup_size(SHADE_WG)
@@ -187,7 +191,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         @builtin(num_workgroups) nwg: vec3u) {
     let entry = listed_block(lid, wid, nwg, 1u);
     if (entry == 0u) {
-        return;     // the last workgroup's unused slots
+        return;     // past the end of the list
     }
     let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
     let y = (entry - 1u) / row_blocks;
@@ -215,7 +219,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         @builtin(num_workgroups) nwg: vec3u) {
     let entry = listed_block(lid, wid, nwg, SHADE_BLOCK);
     if (entry == 0u) {
-        return;     // the last workgroup's unused slots
+        return;     // past the end of the list
     }
     let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
     let gid = vec2u(((entry - 1u) % row_blocks) * SHADE_BLOCK + lid % SHADE_BLOCK, (entry - 1u) / row_blocks);

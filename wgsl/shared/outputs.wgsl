@@ -6,13 +6,14 @@
 // any geometry, and shade runs over those blocks only (a CPU backend runs every instruction
 // of a SIMD group, so pixels of the background would pay for all of shading). Blocks whose
 // covered pixels all show one triangle go on the coherent list, shaded one thread per
-// block with the triangle gathered once (the BLOCKS variant of shade); the others are
+// block with the triangle gathered once (the COHERENT variant of shade); the others are
 // shaded one thread per pixel.
 const SHADE_BLOCK: u32 = 8u;
 const SHADE_WG: u32 = 64u;      // shade's workgroup size
-// words of the grids buffer: per list (pixel blocks, coherent blocks) x, y, z and a count
+// words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
+// blocks) the grid's x, y, z and the list's length
 const GRID_PIXELS: u32 = 0u;
-const GRID_BLOCKS: u32 = 4u;
+const GRID_COHERENT: u32 = 4u;
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR

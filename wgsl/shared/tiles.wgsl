@@ -6,9 +6,9 @@
 // zero-filled buffer means "none" and atomicMax keeps the nearest); bin_scatter leaves out
 // of a tile's list every triangle whose nearest depth lies beyond it, since that triangle
 // cannot win any of the tile's pixels. Both bounds are the triangle's depth range over the
-// part of the tile it can cover (its depth plane at that rectangle's corners, within its
-// vertex depths), widened by DEPTH_SLACK, which covers the rounding of depth_at at any
-// pixel inside it.
+// part of the tile it can cover (its depth plane at that rectangle's corners, widened by
+// the rounding of those values, within its vertex depths), widened by DEPTH_SLACK, which
+// covers the rounding of depth_at at any pixel inside it.
 
 // Inclusive tile range covered by a pixel bbox.
 fn tile_range(bb: vec4i) -> vec4i {
@@ -51,16 +51,24 @@ fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> TileCover {
         overlap = overlap & (max(max(e[k][0], e[k][1]), max(e[k][2], e[k][3])) - b >= 0li);
         covered = covered & (min(min(e[k][0], e[k][1]), min(e[k][2], e[k][3])) - b >= 0li);
     }
-    // the depth plane (depth_at without its clamp) at the corners: e1 = edge(v2, v0), e2 = edge(v0, v1)
+    // The depth plane (depth_at without its clamp) at the corners, e1 = edge(v2, v0) and
+    // e2 = edge(v0, v1). Corners outside a thin triangle have large terms that cancel, so
+    // the bounds are widened by the rounding that these terms allow here and at any pixel
+    // between the corners (a few float ulps of the largest of them).
     var near = max(max(t.z.x, t.z.y), t.z.z);
     var far = min(min(t.z.x, t.z.y), t.z.z);
+    var terms = 0.0;
     for (var j = 0u; j < 4u; j++) {
-        let d = t.z.x + (f32(e[2][j]) * (t.z.y - t.z.x) + f32(e[0][j]) * (t.z.z - t.z.x)) * t.z.w;
+        let a1 = f32(e[2][j]) * (t.z.y - t.z.x);
+        let a2 = f32(e[0][j]) * (t.z.z - t.z.x);
+        let d = t.z.x + (a1 + a2) * t.z.w;
         near = min(near, d);
         far = max(far, d);
+        terms = max(terms, (abs(a1) + abs(a2)) * t.z.w);
     }
-    near = max(near, min(min(t.z.x, t.z.y), t.z.z));
-    far = min(far, max(max(t.z.x, t.z.y), t.z.z));
+    let rounding = terms * (1.0 / 1048576.0);
+    near = max(near - rounding, min(min(t.z.x, t.z.y), t.z.z));
+    far = min(far + rounding, max(max(t.z.x, t.z.y), t.z.z));
     return TileCover(select(0u, TILE_OVERLAP, overlap) | select(0u, TILE_COVERED, overlap & covered),
                      near, far);
 }
