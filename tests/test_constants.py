@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from wgraster import packing, plan
+from wgraster import clusters, packing, plan
 from wgraster.shaders import SHADER_DIR
 
 
@@ -24,7 +24,7 @@ def wgsl_constants() -> dict[str, int]:
     ("GRID_PIXELS", plan.GRID_PIXELS), ("GRID_COHERENT", plan.GRID_COHERENT),
     ("SHADE_BLOCK", plan.SHADE_BLOCK), ("TILE", packing.TILE), ("STATUS_WORDS", packing.STATUS_WORDS),
     ("STATUS_RECORDS", packing.STATUS_RECORDS), ("STATUS_CLIP", packing.STATUS_CLIP),
-    ("STATUS_NONFINITE", packing.STATUS_NONFINITE),
+    ("STATUS_NONFINITE", packing.STATUS_NONFINITE), ("CLUSTER", clusters.CLUSTER),
 ])
 def test_host_constant_matches_the_shaders(name, host):
     assert wgsl_constants()[name] == host

@@ -75,7 +75,9 @@ def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:
 
 
 def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offsets: list[int],
-                   node_index: list[int], cells: list[int]) -> np.ndarray:
+                   node_index: list[int], cells: list[int], cone_scale: list[float] | None = None) -> np.ndarray:
+    """struct Instance per node. ``cone_scale[i]``: the uniform scale of node i's transform
+    when its clusters may be culled by their normal cones, else 0 (the default for all)."""
     w = np.zeros((max(len(models), 1), INSTANCE_WORDS), dtype=np.uint32)
     f = w.view(np.float32)
     for i, m in enumerate(models):
@@ -85,6 +87,7 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
         if not np.all(np.isfinite(f[i, :32])):
             raise ValueError(f"node transform {i} overflows float32 (NaN/inf after conversion)")
         w[i, 32:37] = material_index[i], tri_offsets[i], node_index[i], np.linalg.det(m[:3, :3]) < 0, cells[i]
+        f[i, 37] = cone_scale[i] if cone_scale is not None else 0.0
     return w.ravel()
 
 

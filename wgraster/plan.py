@@ -7,7 +7,8 @@ file top to bottom is reading the pipeline:
     [light_vertices] -> raster -> background (writes empty pixels, lists the row blocks
     with geometry) -> shade (those blocks only: a thread per block where the block shows one
     triangle, else a thread per pixel)
-    where raster = per chunk of triangles: [clear bins, setup (+ small-triangle raster),
+    where raster = per chunk of triangles: [clear bins, cull_clusters (back-facing clusters
+    of 64 triangles are not listed), setup (+ small-triangle raster),
     clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
     of the large triangles), bin_scan, bin_scatter, raster_tile]
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .clusters import CLUSTER
 from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
 
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
@@ -107,14 +109,21 @@ def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: in
 
 
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
-            label: str, binning: frozenset[str]) -> list[Step]:
+            label: str, binning: frozenset[str], culling: frozenset[str]) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
     visibility target. Setup sizes the clip grid as it fills the clip list, setup and clip
     size the bin_count grid as they add records, bin_scan sizes bin_scatter's and
     raster_tile's."""
     steps: list[Step] = []
-    for i, (_, count) in enumerate(chunks):
+    for i, (start, count) in enumerate(chunks):
+        chunk = Bind("chunk", i * CHUNK_STRIDE, 16)
         steps += [
+            Clear("cluster_grid"),
+            Clear("cluster_list"),
+            Dispatch("cull_clusters", culling | (defines & {"DEPTH_ONLY"}), ((
+                frame, chunk, Bind("clusters"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
+                Bind("cluster_list"), Bind("cluster_grid")),),
+                linear_grid((start + count - 1) // CLUSTER - start // CLUSTER + 1), label=label + "cull_clusters"),
             Clear("status", 4 * STATUS_RECORDS, 4),
             Clear("status", 4 * STATUS_CLIP, 4),
             Clear("dispatch"),
@@ -123,9 +132,9 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Clear("tile_occluder"),
             Clear("tile_wide"),
             Dispatch("setup", defines, ((
-                frame, Bind("chunk", i * CHUNK_STRIDE, 16), Bind("faces"), Bind("vert_instance"),
-                Bind("instances"), Bind("materials"), Bind(clip), Bind("records"), Bind("status"),
-                Bind("clip_list"), Bind("dispatch")), (vis,)), linear_grid(count), label=label + "setup"),
+                frame, chunk, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
+                Bind(clip), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch"),
+                Bind("cluster_list")), (vis,)), indirect=("cluster_grid", 0), label=label + "setup"),
             # the clip pass grows bin_count's grid in `dispatch`, so it reads its own from a copy
             Copy("dispatch", 4 * DISPATCH_CLIP, "clip_grid", 0, 12),
             Dispatch("clip", defines, ((
@@ -155,7 +164,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
                shadows: list[ShadowMap], features: frozenset[str], generated: int,
-               occlusion_culling: bool = True) -> list[Step]:
+               occlusion_culling: bool = True, cluster_culling: bool = True) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
@@ -164,8 +173,10 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     ``SPOT_LIGHTS``, ``DETAIL``); shading
     passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
     ``generated``: vertices the tessellate pass computes (geometric displacement) first.
-    ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists."""
+    ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
+    ``cluster_culling``: back-facing clusters of triangles are not set up."""
     binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
+    culling = frozenset() if cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
     lighting = features | ({"SHADOWS"} if shadows else set())
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
@@ -183,7 +194,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
                                     "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
             steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
-                             binning)
+                             binning, culling)
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
@@ -192,7 +203,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
-        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", binning)
+        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", binning, culling)
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [

@@ -11,6 +11,7 @@ import wgpu
 
 from . import packing as pk
 from .camera import Camera
+from .clusters import CLUSTER, cluster_bounds
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
 from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan, row_blocks
@@ -42,10 +43,13 @@ class Renderer:
     ``occlusion_culling``: leave large triangles that lie behind a tile's nearest covering
     triangle out of that tile's list (same pixels; the attribute can be changed between
     renders, for A/B timing).
+    ``cluster_culling``: never set up clusters of 64 consecutive triangles that all face away
+    from the camera (back-face culled materials only; same pixels; also an attribute).
     """
 
     def __init__(self, device: str | None = None, *, vis64: bool | None = None,
-                 small_dim: int = 16, chunk_triangles: int = MAX_CHUNK, occlusion_culling: bool = True):
+                 small_dim: int = 16, chunk_triangles: int = MAX_CHUNK, occlusion_culling: bool = True,
+                 cluster_culling: bool = True):
         if not 0 <= small_dim <= 120:
             raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         if not 1 <= chunk_triangles <= MAX_CHUNK:
@@ -55,6 +59,7 @@ class Renderer:
         self.pipelines = PipelineCache(self.device)
         self.small_dim = int(small_dim)
         self.occlusion_culling = bool(occlusion_culling)
+        self.cluster_culling = bool(cluster_culling)
         self.chunk_triangles = int(chunk_triangles)
         self.record_capacity = 1 << 12
         self.list_capacity = 1 << 14
@@ -177,6 +182,8 @@ class Renderer:
         self._upload("tess_params", np.array([plain_v, gen_v, 0, 0], np.uint32))
         for name in ("world_pos", "world_normal", "clip"):
             self._buffer(name, nv * 16, exact=True)
+        node_of = np.repeat([-1 if lv else i for i, lv in enumerate(levels)], counts)
+        self._upload("clusters", cluster_bounds(pos[:, :3], faces, node_of), exact=True)
         self._geometry_key = key
         self._num_vertices, self._num_triangles, self._num_generated = nv, nt, gen_v
         self.uploads += 1
@@ -211,7 +218,9 @@ class Renderer:
         self._upload("frame", frame_words(camera))
         self._upload("chunk", pk.pack_chunks(chunks))
         cells = [max(self._tess_level(n), 1) ** 2 for _, n in nodes]
-        self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells))
+        cone = [0.0 if self._tess_level(n) or n.material.double_sided else _similarity_scale(m)
+                for (_, n), m in zip(nodes, models, strict=True)]
+        self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells, cone))
         textures = list({id(t): t for m in materials for t in m.maps if t is not None}.values())
         key = tuple(t.version for t in textures)
         if key != self._texture_key:
@@ -270,6 +279,8 @@ class Renderer:
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
         self._buffer("tile_list", self.list_capacity * 4)
         self._buffer("clip_list", self.clip_capacity * 4)
+        self._buffer("cluster_list", (-(-self.chunk_triangles // CLUSTER) + 1) * 4, exact=True)
+        self._buffer("cluster_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("status", pk.STATUS_WORDS * 4)
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
@@ -277,7 +288,7 @@ class Renderer:
         # shade's two lists of row blocks (it reads past their ends as 0)
         for name in ("pixel_blocks", "coherent_blocks"):
             self._buffer(name, row_blocks(width, height) * 4, exact=True)
-        for name in ("positions", "normals", "faces", "vert_instance", "world_pos",
+        for name in ("positions", "normals", "faces", "vert_instance", "world_pos", "clusters",
                      "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):
             self._buffer(name, 16)
@@ -420,7 +431,8 @@ class Renderer:
                 ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
-                               gouraud, maps, features, self._num_generated, self.occlusion_culling)
+                               gouraud, maps, features, self._num_generated, self.occlusion_culling,
+                               self.cluster_culling)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:
@@ -470,3 +482,14 @@ class Renderer:
             if "instance_id" in outputs:
                 f.instance_id = ids[..., 1].copy()
         return f
+
+
+def _similarity_scale(m: np.ndarray) -> float:
+    """The uniform scale of an affine transform that is a rotation times a scale (not
+    mirrored), else 0: only then do normal cones transform to normal cones."""
+    a = m[:3, :3]
+    g = a.T @ a
+    s2 = np.trace(g) / 3
+    if np.linalg.det(a) <= 0 or np.abs(g - s2 * np.eye(3)).max() > 1e-6 * s2:
+        return 0.0
+    return float(np.sqrt(s2))

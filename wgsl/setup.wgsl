@@ -1,9 +1,10 @@
-// setup: one thread per triangle of the chunk: non-finite check, frustum reject, then
+// setup: one workgroup per cluster that cull_clusters listed, one thread per triangle of it
+// within the chunk: non-finite check, frustum reject, then
 // either emit (snap, cull, small-triangle raster or binning; shared/emit.wgsl) or, for the
 // rare triangle that crosses the near plane or the guard band, a place on the clip list for
 // the clip pass (kept out of this hot path: a SIMD backend would run its code for every
 // triangle).
-// Reads: frame, chunk, faces, vert_instance, instances, materials, clip.
+// Reads: frame, chunk, cluster_list, faces, vert_instance, instances, materials, clip.
 // Writes: vis (small triangles), records, clip_list, status, dispatch (clip and bin_count
 //         grids).
 #import types
@@ -25,14 +26,18 @@
 @group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> clip_list: array<u32>;
 @group(0) @binding(10) var<storage, read_write> dispatch: array<atomic<u32>>;
+@group(0) @binding(11) var<storage, read> cluster_list: array<u32>;
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
-    let i = linear_index(gid, nwg);
-    if (i >= chunk.count) {
+@compute @workgroup_size(CLUSTER)
+fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
+        @builtin(num_workgroups) nwg: vec3u) {
+    // workgroup -> cluster on cull_clusters' list -> triangle
+    let k = wid.x + wid.y * nwg.x;
+    let entry = select(0u, cluster_list[min(k, arrayLength(&cluster_list) - 1u)], k < arrayLength(&cluster_list));
+    let t = (entry - 1u) * CLUSTER + lid;
+    if (entry == 0u || t < chunk.start || t >= chunk.start + chunk.count) {
         return;
     }
-    let t = chunk.start + i;
     let tri = triangle_input(t);
     let f = tri.f;
     let c0 = clip[f.x];

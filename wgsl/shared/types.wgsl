@@ -39,7 +39,8 @@ struct Instance {
     node: u32,              // index of the node in Scene.nodes (the instance_id output)
     mirrored: u32,          // 1 when the model matrix has a negative determinant (flips winding)
     cells: u32,             // sub-triangles per face of a tessellated (displaced) mesh, else 1
-    _pad0: u32,
+    cone_scale: f32,        // > 0: uniform scale of the model matrix, whose clusters may be
+                            // culled by their normal cones (cull_clusters); 0: never
     _pad1: u32,
     _pad2: u32,
 }
@@ -113,6 +114,15 @@ struct ShadowView {
                             // (perspective); y: 1 perspective, 0 orthographic; z, w: near, far
     map: vec4u,             // x: first texel in shadow_maps, y: resolution (square)
 }
+
+// Bounds of CLUSTER consecutive triangles in model space (wgraster/clusters.py).
+struct Cluster {
+    sphere: vec4f,          // xyz: centre, w: radius of a sphere holding every vertex
+    cone: vec4f,            // xyz: unit axis, w: cosine of the half-angle of a cone holding
+                            // every triangle's normal (< -1: never culled)
+}
+
+const CLUSTER: u32 = 64u;            // triangles per cluster (setup's workgroup size)
 
 // A snapped triangle that is too large for the one-thread path; raster_tile reads it.
 struct RasterTri {

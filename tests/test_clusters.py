@@ -1,0 +1,107 @@
+"""Cluster culling: clusters of 64 consecutive triangles whose normal cone and bounding sphere
+say that every triangle faces away from the camera are never set up. It must drop clusters
+and change no pixel; clusters it cannot reason about (mirrored, non-uniformly scaled or
+double-sided nodes, tessellated meshes, clusters spanning two nodes) are always kept."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+import wgraster as wr
+from wgraster.clusters import CLUSTER, NEVER, cluster_bounds
+
+
+def sphere(subdivisions: int = 4) -> wr.Mesh:
+    m = trimesh.creation.icosphere(subdivisions=subdivisions)
+    return wr.Mesh.from_arrays(m.vertices, m.faces)
+
+
+def bowl() -> wr.Mesh:
+    """The lower half of a sphere, open at the top: from above, its inside (back faces of a
+    single-sided material) shows through the opening."""
+    m = trimesh.creation.icosphere(subdivisions=4)
+    keep = m.vertices[m.faces].mean(axis=1)[:, 1] < 0.1
+    return wr.Mesh.from_arrays(m.vertices, m.faces[keep])
+
+
+def clusters_listed(renderer) -> int:
+    grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["cluster_grid"]), np.uint32)
+    return int(grid[3])
+
+
+def render_both(renderer, scene, camera):
+    """Frames with cluster culling off and on, and the clusters listed with it on."""
+    frames = []
+    for cull in (False, True):
+        renderer.cluster_culling = cull
+        try:
+            frames.append(renderer.render(scene, camera, outputs=("color", "depth", "triangle_id")))
+        finally:
+            renderer.cluster_culling = True
+    return frames, clusters_listed(renderer)
+
+
+def assert_same(frames):
+    off, on = frames
+    assert np.array_equal(off.triangle_id, on.triangle_id)
+    assert np.array_equal(off.color, on.color)
+    assert np.array_equal(off.depth, on.depth)
+
+
+CAMERAS = {
+    "near": wr.Camera.look_at((0.4, 0.9, 2.2), (0, 0, 0), fov_y=60, width=160, height=120, near=0.05),
+    "far": wr.Camera.look_at((-6, 3, 8), (0, 0, 0), fov_y=15, width=160, height=120),
+    "ortho": wr.Camera.orthographic_look_at((3, 2, 4), (0, 0, 0), height_extent=3.0, width=160, height=120),
+}
+
+
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+@pytest.mark.parametrize("view", list(CAMERAS))
+def test_culled_clusters_change_no_pixel(request, which, view):
+    renderer = request.getfixturevalue(which)
+    scene = wr.Scene()
+    scene.add(sphere(), material=wr.Material(color=(0.8, 0.4, 0.2)))
+    scene.add(bowl(), material=wr.Material(color=(0.2, 0.5, 0.9)), transform=wr.translate(0, -0.2, 0) @ wr.scale(1.6))
+    scene.add(wr.DirectionalLight(direction=(-0.3, -1, -0.4)))
+    frames, listed = render_both(renderer, scene, CAMERAS[view])
+    assert_same(frames)
+    total = -(-sum(n.mesh.num_triangles for n in scene.nodes if n.mesh is not None) // CLUSTER)
+    assert listed < 0.75 * total, (listed, total)     # roughly half of each closed sphere faces away
+
+
+@pytest.mark.parametrize("transform, material", [
+    (wr.scale(1.0, 1.5, 0.7), wr.Material()),               # non-uniform scale: cones do not map to cones
+    (wr.scale(-1.0, 1.0, 1.0), wr.Material()),              # mirrored: the front face is the other winding
+    (np.eye(4), wr.Material(double_sided=True)),            # back faces are drawn
+])
+def test_clusters_are_kept_where_cones_say_nothing(renderer, transform, material):
+    scene = wr.Scene()
+    scene.add(sphere(), material=material, transform=transform)
+    scene.add(wr.DirectionalLight(direction=(-0.3, -1, -0.4)))
+    frames, listed = render_both(renderer, scene, CAMERAS["far"])
+    assert_same(frames)
+    assert listed == -(-scene.nodes[0].mesh.num_triangles // CLUSTER)
+
+
+def test_cluster_bounds_hold_every_vertex_and_normal():
+    m = trimesh.creation.icosphere(subdivisions=3)
+    pos, faces = m.vertices, m.faces
+    split = 600                                    # a node boundary inside cluster 9
+    node_of = np.where(np.arange(len(faces)) < split, 0, 1)
+    node_of[1000:1100] = -1                        # a tessellated node
+    b = cluster_bounds(pos, faces, node_of).reshape(-1, 8)
+    assert len(b) == -(-len(faces) // CLUSTER)
+    tri = pos[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    for c, (cx, cy, cz, r, ax, ay, az, cos) in enumerate(b):
+        sel = slice(c * CLUSTER, (c + 1) * CLUSTER)
+        assert np.linalg.norm(tri[sel].reshape(-1, 3) - (cx, cy, cz), axis=1).max() <= r
+        span = set(node_of[sel])
+        if len(span) > 1 or -1 in span:
+            assert cos == NEVER
+        else:
+            assert cos > 0.5 and (n[sel] @ (ax, ay, az)).min() >= cos
+    assert b[split // CLUSTER, 7] == NEVER and b[1000 // CLUSTER, 7] == NEVER

@@ -1,0 +1,56 @@
+"""Clusters of 64 consecutive triangles with the bounds the cull_clusters pass tests: a
+bounding sphere and a cone that holds every triangle's normal (model space). Meshes whose
+triangle order is spatially coherent (most are: scans, subdivided and generated meshes)
+give tight cones, so clusters that face away from the camera are never set up."""
+
+from __future__ import annotations
+
+import numpy as np
+
+CLUSTER = 64            # triangles per cluster (setup's workgroup; CLUSTER in cull_clusters.wgsl)
+CLUSTER_WORDS = 8       # struct Cluster: sphere (centre, radius), cone (axis, cos of half-angle)
+NEVER = -2.0            # cone cosine of a cluster that is never culled
+MIN_CONE_COS = 0.05     # wider cones (half-angle above ~87 degrees) are not worth testing
+
+
+def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray) -> np.ndarray:
+    """struct Cluster (8 floats) per 64 consecutive triangles of ``faces`` (global vertex
+    indices into ``positions``, (V, 3)). ``node_of[t]`` is triangle t's node, or -1 where
+    the node's clusters can never be culled (tessellated meshes, whose vertices the GPU
+    computes). A cluster that spans two nodes, touches such a node, has no triangle of
+    non-zero area or a cone wider than ~87 degrees gets the never-culled cone."""
+    nt = len(faces)
+    nc = -(-nt // CLUSTER)
+    out = np.zeros((max(nc, 1), CLUSTER_WORDS), np.float32)
+    if nt == 0:
+        out[:, 7] = NEVER
+        return out.ravel()
+    cid = np.arange(nt) // CLUSTER
+    tri = positions[faces].astype(np.float64)                    # (T, 3 corners, xyz)
+    corners = tri.reshape(-1, 3)
+    ccid = np.repeat(cid, 3)
+    count = np.bincount(ccid, minlength=nc)[:, None]
+    centre = np.stack([np.bincount(ccid, corners[:, k], nc) for k in range(3)], 1) / count
+    radius = np.zeros(nc)
+    np.maximum.at(radius, ccid, np.linalg.norm(corners - centre[ccid], axis=1))
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1)
+    ok = length > 0
+    unit = np.where(ok[:, None], n / np.where(ok, length, 1.0)[:, None], 0.0)
+    axis = np.stack([np.bincount(cid, unit[:, k], nc) for k in range(3)], 1)
+    alen = np.linalg.norm(axis, axis=1)
+    axis = axis / np.where(alen > 0, alen, 1.0)[:, None]
+    cos = np.full(nc, 1.0)
+    np.minimum.at(cos, cid[ok], np.einsum("ij,ij->i", unit[ok], axis[cid[ok]]))
+    # one node per cluster, a cullable one, some non-degenerate triangle, a narrow enough cone
+    node_lo = np.full(nc, np.iinfo(np.int64).max)
+    node_hi = np.full(nc, np.iinfo(np.int64).min)
+    np.minimum.at(node_lo, cid, node_of)
+    np.maximum.at(node_hi, cid, node_of)
+    usable = (node_lo == node_hi) & (node_lo >= 0) & (np.bincount(cid, ok, nc) > 0) & (alen > 0)
+    cos = np.where(usable & (cos >= MIN_CONE_COS), cos, NEVER)
+    out[:nc, 0:3] = centre
+    out[:nc, 3] = radius * (1 + 1e-6) + 1e-7 * np.abs(centre).max(axis=1)   # float32 rounding
+    out[:nc, 4:7] = axis
+    out[:nc, 7] = np.where(cos > NEVER, cos - 1e-5, NEVER)   # float32 rounding of the axis
+    return out.ravel()
