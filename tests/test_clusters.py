@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 import wgraster as wr
-from wgraster.clusters import CLUSTER, NEVER, cluster_bounds
+from wgraster.clusters import CLUSTER, NO_BOUNDS, NO_CONE, cluster_bounds
 
 
 def sphere(subdivisions: int = 4) -> wr.Mesh:
@@ -85,6 +85,22 @@ def test_clusters_are_kept_where_cones_say_nothing(renderer, transform, material
     assert listed == -(-scene.nodes[0].mesh.num_triangles // CLUSTER)
 
 
+def test_clusters_outside_the_view_are_dropped(renderer):
+    """A row of double-sided spheres (no back-face culling), most of them outside the view,
+    with shadow maps (whose light views cull clusters by their own frustum): only clusters in
+    view are set up, and no pixel changes."""
+    scene = wr.Scene()
+    mat = wr.Material(color=(0.7, 0.7, 0.6), double_sided=True)
+    for k in range(-6, 7):
+        scene.add(sphere(3), material=mat, transform=wr.translate(3.0 * k, 0, 0))
+    scene.add(wr.DirectionalLight(direction=(-0.3, -1, -0.4), shadow=True))
+    camera = wr.Camera.look_at((0, 1.5, 5), (0, 0, 0), fov_y=40, width=160, height=120)
+    frames, listed = render_both(renderer, scene, camera)
+    assert_same(frames)
+    total = -(-sum(n.mesh.num_triangles for n in scene.nodes if n.mesh is not None) // CLUSTER)
+    assert listed < 0.4 * total, (listed, total)
+
+
 def test_cluster_bounds_hold_every_vertex_and_normal():
     m = trimesh.creation.icosphere(subdivisions=3)
     pos, faces = m.vertices, m.faces
@@ -101,7 +117,10 @@ def test_cluster_bounds_hold_every_vertex_and_normal():
         assert np.linalg.norm(tri[sel].reshape(-1, 3) - (cx, cy, cz), axis=1).max() <= r
         span = set(node_of[sel])
         if len(span) > 1 or -1 in span:
-            assert cos == NEVER
+            assert cos == NO_BOUNDS
         else:
             assert cos > 0.5 and (n[sel] @ (ax, ay, az)).min() >= cos
-    assert b[split // CLUSTER, 7] == NEVER and b[1000 // CLUSTER, 7] == NEVER
+    assert b[split // CLUSTER, 7] == NO_BOUNDS and b[1000 // CLUSTER, 7] == NO_BOUNDS
+    # a flat fan of degenerate triangles has a sphere but no cone
+    flat = cluster_bounds(np.zeros((3, 3)), np.zeros((64, 3), np.int64), np.zeros(64, np.int64)).reshape(-1, 8)
+    assert flat[0, 7] == NO_CONE

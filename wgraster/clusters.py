@@ -9,7 +9,8 @@ import numpy as np
 
 CLUSTER = 64            # triangles per cluster (setup's workgroup; CLUSTER in cull_clusters.wgsl)
 CLUSTER_WORDS = 8       # struct Cluster: sphere (centre, radius), cone (axis, cos of half-angle)
-NEVER = -2.0            # cone cosine of a cluster that is never culled
+NO_CONE = -2.0          # cone cosine of a cluster without a useful cone (its sphere holds)
+NO_BOUNDS = -3.0        # ... of a cluster without bounds (spans two nodes, or a tessellated one)
 MIN_CONE_COS = 0.05     # wider cones (half-angle above ~87 degrees) are not worth testing
 
 
@@ -17,13 +18,14 @@ def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray
     """struct Cluster (8 floats) per 64 consecutive triangles of ``faces`` (global vertex
     indices into ``positions``, (V, 3)). ``node_of[t]`` is triangle t's node, or -1 where
     the node's clusters can never be culled (tessellated meshes, whose vertices the GPU
-    computes). A cluster that spans two nodes, touches such a node, has no triangle of
-    non-zero area or a cone wider than ~87 degrees gets the never-culled cone."""
+    computes). A cluster that spans two nodes or touches such a node gets NO_BOUNDS; one
+    with no triangle of non-zero area or a cone wider than ~87 degrees gets NO_CONE (its
+    sphere still holds every vertex)."""
     nt = len(faces)
     nc = -(-nt // CLUSTER)
     out = np.zeros((max(nc, 1), CLUSTER_WORDS), np.float32)
     if nt == 0:
-        out[:, 7] = NEVER
+        out[:, 7] = NO_BOUNDS
         return out.ravel()
     cid = np.arange(nt) // CLUSTER
     tri = positions[faces].astype(np.float64)                    # (T, 3 corners, xyz)
@@ -42,15 +44,17 @@ def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray
     axis = axis / np.where(alen > 0, alen, 1.0)[:, None]
     cos = np.full(nc, 1.0)
     np.minimum.at(cos, cid[ok], np.einsum("ij,ij->i", unit[ok], axis[cid[ok]]))
-    # one node per cluster, a cullable one, some non-degenerate triangle, a narrow enough cone
+    # bounds need one node per cluster, a cullable one; a cone needs some non-degenerate
+    # triangle and must be narrow enough
     node_lo = np.full(nc, np.iinfo(np.int64).max)
     node_hi = np.full(nc, np.iinfo(np.int64).min)
     np.minimum.at(node_lo, cid, node_of)
     np.maximum.at(node_hi, cid, node_of)
-    usable = (node_lo == node_hi) & (node_lo >= 0) & (np.bincount(cid, ok, nc) > 0) & (alen > 0)
-    cos = np.where(usable & (cos >= MIN_CONE_COS), cos, NEVER)
+    bounded = (node_lo == node_hi) & (node_lo >= 0)
+    coned = (np.bincount(cid, ok, nc) > 0) & (alen > 0) & (cos >= MIN_CONE_COS)
+    cos = np.where(bounded, np.where(coned, cos - 1e-5, NO_CONE), NO_BOUNDS)   # - float32 rounding
     out[:nc, 0:3] = centre
     out[:nc, 3] = radius * (1 + 1e-6) + 1e-7 * np.abs(centre).max(axis=1)   # float32 rounding
     out[:nc, 4:7] = axis
-    out[:nc, 7] = np.where(cos > NEVER, cos - 1e-5, NEVER)   # float32 rounding of the axis
+    out[:nc, 7] = cos
     return out.ravel()

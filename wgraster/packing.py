@@ -66,6 +66,17 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     return w
 
 
+def pack_view_planes(camera: Camera) -> np.ndarray:
+    """The six planes of a camera's view volume in world space, (a, b, c, d) with
+    a x + b y + c z + d >= 0 inside (rows of the view-projection matrix: w + x, w - x, w + y,
+    w - y, z, w - z), in 256 bytes (one storage-binding offset step per view)."""
+    m = (camera.projection_matrix @ camera.view_matrix).astype(np.float64)
+    planes = np.stack([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[2], m[3] - m[2]])
+    out = np.zeros(64, np.float32)
+    out[:24] = planes.ravel()
+    return out
+
+
 def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:
     """One struct Chunk (start, count) per 256 bytes."""
     w = np.zeros((max(len(chunks), 1), CHUNK_STRIDE // 4), dtype=np.uint32)

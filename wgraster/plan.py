@@ -109,7 +109,7 @@ def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: in
 
 
 def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
-            label: str, binning: frozenset[str], culling: frozenset[str]) -> list[Step]:
+            label: str, binning: frozenset[str], culling: frozenset[str], view: int) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
     visibility target. Setup sizes the clip grid as it fills the clip list, setup and clip
     size the bin_count grid as they add records, bin_scan sizes bin_scatter's and
@@ -122,7 +122,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Clear("cluster_list"),
             Dispatch("cull_clusters", culling | (defines & {"DEPTH_ONLY"}), ((
                 frame, chunk, Bind("clusters"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-                Bind("cluster_list"), Bind("cluster_grid")),),
+                Bind("cluster_list"), Bind("cluster_grid"), Bind("view_planes", 256 * view, 96)),),
                 linear_grid((start + count - 1) // CLUSTER - start // CLUSTER + 1), label=label + "cull_clusters"),
             Clear("status", 4 * STATUS_RECORDS, 4),
             Clear("status", 4 * STATUS_CLIP, 4),
@@ -194,7 +194,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
                                     "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
             steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
-                             binning, culling)
+                             binning, culling, k + 1)
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((
             Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
@@ -203,7 +203,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
-        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", binning, culling)
+        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", binning, culling, 0)
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [

@@ -216,6 +216,9 @@ class Renderer:
                                  self.clip_capacity)
 
         self._upload("frame", frame_words(camera))
+        # view volumes of the camera and each shadow view, for cull_clusters
+        self._upload("view_planes", np.concatenate(
+            [pk.pack_view_planes(c) for c in [camera] + [v.camera for v in views]]))
         self._upload("chunk", pk.pack_chunks(chunks))
         cells = [max(self._tess_level(n), 1) ** 2 for _, n in nodes]
         cone = [0.0 if self._tess_level(n) or n.material.double_sided else _similarity_scale(m)

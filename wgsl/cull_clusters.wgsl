@@ -1,12 +1,14 @@
 // cull_clusters: one thread per cluster of CLUSTER consecutive triangles that overlaps the
-// chunk. A cluster whose triangles all face away from the camera (its normal cone and
-// bounding sphere, wgraster/clusters.py, say so with a margin) is dropped; the others are
-// listed for setup, whose workgroup is one cluster, and setup's grid grows to cover them.
+// chunk. A cluster whose bounding sphere lies outside the view volume, or whose triangles
+// all face away from the camera (its normal cone and bounding sphere, wgraster/clusters.py,
+// say so with a margin) is dropped; the others are listed for setup, whose workgroup is one
+// cluster, and setup's grid grows to cover them.
 // (A CPU backend runs setup's code for every lane whether or not the triangle is culled
 // there, so back faces cost as much as front ones unless they are never launched.)
-// Culled only for instances with a similarity transform that are not mirrored, drawn with
-// back-face culling (Instance.cone_scale > 0); DEPTH_ONLY (shadow maps draw both sides) and
-// NO_CLUSTER_CULLING (Renderer(cluster_culling=False)) keep every cluster.
+// Back faces are culled only for instances with a similarity transform that are not
+// mirrored, drawn with back-face culling (Instance.cone_scale > 0), and not for DEPTH_ONLY
+// (shadow maps draw both sides); NO_CLUSTER_CULLING (Renderer(cluster_culling=False)) keeps
+// every cluster.
 // Reads: frame, chunk, clusters, faces, vert_instance, instances.
 // Writes: cluster_list (1 + cluster index; cleared to 0 beforehand), dispatch (setup's grid
 //         at 0..2, the list's length at 3).
@@ -22,20 +24,36 @@
 @group(0) @binding(5) var<storage, read> instances: array<Instance>;
 @group(0) @binding(6) var<storage, read_write> cluster_list: array<u32>;
 @group(0) @binding(7) var<storage, read_write> dispatch: array<atomic<u32>>;
+@group(0) @binding(8) var<storage, read> view_planes: array<vec4f, 6>;
 
 // Smallest angle, as a cosine margin, between the view rays and any triangle plane of a
 // culled cluster: near edge-on triangles are left to setup, whose snapped winding decides.
 const CONE_MARGIN: f32 = 0.02;
 
-// Every triangle of cluster c faces away from the camera.
-fn back_facing(c: Cluster, inst: u32) -> bool {
-    let scale = instances[inst].cone_scale;
-    if (c.cone.w < -1.0 || scale <= 0.0) {
+// The sphere (world space) lies wholly outside one plane of the view volume, so every
+// vertex does and setup's frustum test would reject every triangle. (Only finite values
+// decide: setup must still see, and report, non-finite vertices.)
+fn outside_view(centre: vec3f, radius: f32) -> bool {
+    var out = false;
+    for (var k = 0u; k < 6u; k++) {
+        out = out | outside_plane(view_planes[k], centre, radius);
+    }
+    return out;
+}
+
+// The sphere lies wholly on the negative side of clip-space plane p (p . (x, 1) >= 0 inside).
+fn outside_plane(p: vec4f, centre: vec3f, radius: f32) -> bool {
+    let d = dot(p.xyz, centre) + p.w;
+    let reach = radius * length(p.xyz) * 1.0001 + 1e-6 * abs(p.w);
+    return d < -reach && abs(d) < 1e30 && reach < 1e30;
+}
+
+// Every triangle of cluster c faces away from the camera (back-face culled instances whose
+// transform maps cones to cones only: Instance.cone_scale > 0).
+fn back_facing(c: Cluster, centre: vec3f, radius: f32, model: mat4x4f) -> bool {
+    if (c.cone.w < NO_CONE + 0.5) {
         return false;
     }
-    let model = instances[inst].model;
-    let centre = (model * vec4f(c.sphere.xyz, 1.0)).xyz;
-    let radius = c.sphere.w * scale;
     let axis = normalize((model * vec4f(c.cone.xyz, 0.0)).xyz);
     // direction from the eye to the cluster: through its centre (perspective) or the view
     // direction (orthographic), and the sphere's angular radius seen along it
@@ -64,13 +82,21 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     if (chunk.count == 0u || c > (chunk.start + chunk.count - 1u) / CLUSTER) {
         return;
     }
-#ifdef DEPTH_ONLY
-    let keep = true;
-#else
 #ifdef NO_CLUSTER_CULLING
     let keep = true;
 #else
-    let keep = !back_facing(clusters[c], vert_instance[faces[3u * c * CLUSTER]]);
+    let cl = clusters[c];
+    let inst = vert_instance[faces[3u * c * CLUSTER]];
+    let model = instances[inst].model;
+    let scale = instances[inst].cone_scale;
+    let centre = (model * vec4f(cl.sphere.xyz, 1.0)).xyz;
+    // the sphere's radius in world space: times the uniform scale, or a bound on the largest
+    // stretch of a general affine map (its Frobenius norm)
+    let frobenius = length(vec3f(length(model[0].xyz), length(model[1].xyz), length(model[2].xyz)));
+    let radius = cl.sphere.w * select(frobenius, scale, scale > 0.0);
+    var keep = cl.cone.w < NO_BOUNDS + 0.5 || !outside_view(centre, radius);
+#ifndef DEPTH_ONLY
+    keep = keep && !(scale > 0.0 && back_facing(cl, centre, radius, model));
 #endif
 #endif
     if (keep) {

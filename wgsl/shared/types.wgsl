@@ -119,8 +119,12 @@ struct ShadowView {
 struct Cluster {
     sphere: vec4f,          // xyz: centre, w: radius of a sphere holding every vertex
     cone: vec4f,            // xyz: unit axis, w: cosine of the half-angle of a cone holding
-                            // every triangle's normal (< -1: never culled)
+                            // every triangle's normal; NO_CONE: no such cone (the sphere
+                            // holds); NO_BOUNDS: neither (two nodes, or a tessellated one)
 }
+
+const NO_CONE: f32 = -2.0;
+const NO_BOUNDS: f32 = -3.0;
 
 const CLUSTER: u32 = 64u;            // triangles per cluster (setup's workgroup size)
 
