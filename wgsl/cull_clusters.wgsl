@@ -9,7 +9,8 @@
 // mirrored, drawn with back-face culling (Instance.cone_scale > 0), and not for DEPTH_ONLY
 // (shadow maps draw both sides); NO_CLUSTER_CULLING (Renderer(cluster_culling=False)) keeps
 // every cluster.
-// Reads: frame, chunk, clusters, faces, vert_instance, instances.
+// Reads: frame, chunk, clusters, faces, vert_instance, instances, view_planes (the view
+//        volume's six world-space planes, computed on the host).
 // Writes: cluster_list (1 + cluster index; cleared to 0 beforehand), dispatch (setup's grid
 //         at 0..2, the list's length at 3).
 #import types
