@@ -62,8 +62,9 @@ CAMERAS = {
 def test_culled_clusters_change_no_pixel(request, which, view):
     renderer = request.getfixturevalue(which)
     scene = wr.Scene()
-    scene.add(sphere(), material=wr.Material(color=(0.8, 0.4, 0.2)))
-    scene.add(bowl(), material=wr.Material(color=(0.2, 0.5, 0.9)), transform=wr.translate(0, -0.2, 0) @ wr.scale(1.6))
+    scene.add(sphere(), material=wr.Material(color=(0.8, 0.4, 0.2)), transform=wr.rotate((1, 2, 0.5), 0.7))
+    scene.add(bowl(), material=wr.Material(color=(0.2, 0.5, 0.9)),
+              transform=wr.translate(0, -0.2, 0) @ wr.rotate_z(0.3) @ wr.scale(1.6))
     scene.add(wr.DirectionalLight(direction=(-0.3, -1, -0.4)))
     frames, listed = render_both(renderer, scene, CAMERAS[view])
     assert_same(frames)
@@ -87,18 +88,46 @@ def test_clusters_are_kept_where_cones_say_nothing(renderer, transform, material
 
 def test_clusters_outside_the_view_are_dropped(renderer):
     """A row of double-sided spheres (no back-face culling), most of them outside the view,
-    with shadow maps (whose light views cull clusters by their own frustum): only clusters in
-    view are set up, and no pixel changes."""
+    above a floor: a low light from the side casts the shadows of spheres outside the view
+    onto the floor in view, so the shadow maps (which cull clusters by their own view
+    volumes) must keep those. Only clusters in view are set up, and no pixel changes."""
     scene = wr.Scene()
     mat = wr.Material(color=(0.7, 0.7, 0.6), double_sided=True)
     for k in range(-6, 7):
         scene.add(sphere(3), material=mat, transform=wr.translate(3.0 * k, 0, 0))
-    scene.add(wr.DirectionalLight(direction=(-0.3, -1, -0.4), shadow=True))
+    floor = wr.Mesh.from_arrays([[-30, -1, -3], [30, -1, -3], [30, -1, 3], [-30, -1, 3]], [[0, 2, 1], [0, 3, 2]])
+    scene.add(floor, material=wr.Material(color=(0.9, 0.9, 0.9)))
+    scene.add(wr.DirectionalLight(direction=(1, -0.35, -0.1), shadow=True))
     camera = wr.Camera.look_at((0, 1.5, 5), (0, 0, 0), fov_y=40, width=160, height=120)
     frames, listed = render_both(renderer, scene, camera)
     assert_same(frames)
     total = -(-sum(n.mesh.num_triangles for n in scene.nodes if n.mesh is not None) // CLUSTER)
     assert listed < 0.4 * total, (listed, total)
+    # the shadows of the spheres outside the view (left of it) reach the floor in view
+    unlit = wr.Scene()
+    unlit.add(floor, material=wr.Material(color=(0.9, 0.9, 0.9)))
+    unlit.add(wr.DirectionalLight(direction=(1, -0.35, -0.1)))
+    bare = renderer.render(unlit, camera, outputs=("color", "triangle_id"))
+    floor_only = (frames[1].triangle_id >= 0) & (bare.triangle_id >= 0)
+    shaded = frames[1].color[..., :3].astype(int).sum(-1) < bare.color[..., :3].astype(int).sum(-1) - 30
+    assert (shaded & floor_only)[:, :20].any()
+
+
+@pytest.mark.parametrize("mirror_view, flip_y", [(True, False), (False, True)])
+def test_cameras_that_flip_the_winding_keep_back_facing_clusters(renderer, mirror_view, flip_y):
+    """A camera built from matrices that mirror the view or flip y sees the other winding
+    as front: clusters that back_facing would drop are drawn, so culling must switch off."""
+    base = CAMERAS["near"]
+    view = np.diag([-1.0, 1, 1, 1]) @ base.view_matrix if mirror_view else base.view_matrix
+    proj = np.diag([1.0, -1, 1, 1]) @ base.projection_matrix if flip_y else base.projection_matrix
+    camera = wr.Camera(view, proj, 160, 120, near=0.05, far=100.0)
+    scene = wr.Scene()
+    scene.add(sphere(), material=wr.Material(color=(0.8, 0.4, 0.2)))
+    scene.add(wr.DirectionalLight(direction=(-0.3, -1, -0.4)))
+    frames, listed = render_both(renderer, scene, camera)
+    assert_same(frames)
+    assert (frames[1].triangle_id >= 0).any()
+    assert listed == -(-scene.nodes[0].mesh.num_triangles // CLUSTER)
 
 
 def test_cluster_bounds_hold_every_vertex_and_normal():
@@ -124,3 +153,9 @@ def test_cluster_bounds_hold_every_vertex_and_normal():
     # a flat fan of degenerate triangles has a sphere but no cone
     flat = cluster_bounds(np.zeros((3, 3)), np.zeros((64, 3), np.int64), np.zeros(64, np.int64)).reshape(-1, 8)
     assert flat[0, 7] == NO_CONE
+    # one collinear (zero-area, distinct vertices) triangle among good ones: no cone either
+    bad = faces[:64].copy()
+    line = np.vstack([pos, [[0, 0, 0], [1, 0, 0], [2, 0, 0]]])
+    bad[5] = len(pos) + np.arange(3)
+    assert cluster_bounds(line, bad, np.zeros(64, np.int64)).reshape(-1, 8)[0, 7] == NO_CONE
+    assert cluster_bounds(pos, faces[:64], np.zeros(64, np.int64)).reshape(-1, 8)[0, 7] > 0.5

@@ -19,8 +19,9 @@ def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray
     indices into ``positions``, (V, 3)). ``node_of[t]`` is triangle t's node, or -1 where
     the node's clusters can never be culled (tessellated meshes, whose vertices the GPU
     computes). A cluster that spans two nodes or touches such a node gets NO_BOUNDS; one
-    with no triangle of non-zero area or a cone wider than ~87 degrees gets NO_CONE (its
-    sphere still holds every vertex)."""
+    with no triangle of non-zero area, a zero-area triangle with distinct (collinear)
+    vertices, or a cone wider than ~87 degrees gets NO_CONE (its sphere still holds every
+    vertex)."""
     nt = len(faces)
     nc = -(-nt // CLUSTER)
     out = np.zeros((max(nc, 1), CLUSTER_WORDS), np.float32)
@@ -38,6 +39,8 @@ def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     length = np.linalg.norm(n, axis=1)
     ok = length > 0
+    # collinear but distinct vertices: zero area here, but snapping may give it some
+    sliver = ~ok & (np.ptp(tri, axis=1).max(axis=1) > 0)
     unit = np.where(ok[:, None], n / np.where(ok, length, 1.0)[:, None], 0.0)
     axis = np.stack([np.bincount(cid, unit[:, k], nc) for k in range(3)], 1)
     alen = np.linalg.norm(axis, axis=1)
@@ -51,7 +54,7 @@ def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray
     np.minimum.at(node_lo, cid, node_of)
     np.maximum.at(node_hi, cid, node_of)
     bounded = (node_lo == node_hi) & (node_lo >= 0)
-    coned = (np.bincount(cid, ok, nc) > 0) & (alen > 0) & (cos >= MIN_CONE_COS)
+    coned = (np.bincount(cid, ok, nc) > 0) & (np.bincount(cid, sliver, nc) == 0) & (alen > 0) & (cos >= MIN_CONE_COS)
     cos = np.where(bounded, np.where(coned, cos - 1e-5, NO_CONE), NO_BOUNDS)   # - float32 rounding
     out[:nc, 0:3] = centre
     out[:nc, 3] = radius * (1 + 1e-6) + 1e-7 * np.abs(centre).max(axis=1)   # float32 rounding

@@ -122,7 +122,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Clear("cluster_list"),
             Dispatch("cull_clusters", culling | (defines & {"DEPTH_ONLY"}), ((
                 frame, chunk, Bind("clusters"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-                Bind("cluster_list"), Bind("cluster_grid"), Bind("view_planes", 256 * view, 96)),),
+                Bind("cluster_list"), Bind("cluster_grid"), Bind("view_planes", 256 * view, 112)),),
                 linear_grid((start + count - 1) // CLUSTER - start // CLUSTER + 1), label=label + "cull_clusters"),
             Clear("status", 4 * STATUS_RECORDS, 4),
             Clear("status", 4 * STATUS_CLIP, 4),

@@ -10,12 +10,14 @@
 // (shadow maps draw both sides); NO_CLUSTER_CULLING (Renderer(cluster_culling=False)) keeps
 // every cluster.
 // Reads: frame, chunk, clusters, faces, vert_instance, instances, view_planes (the view
-//        volume's six world-space planes, computed on the host).
+//        volume's six world-space planes, computed on the host, and whether the camera's
+//        matrices see triangles the way back_facing assumes: packing.cone_culling_applies).
 // Writes: cluster_list (1 + cluster index; cleared to 0 beforehand), dispatch (setup's grid
 //         at 0..2, the list's length at 3).
 #import types
 #import dispatch
 #import grids
+#import planes
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> chunk: Chunk;
@@ -25,15 +27,14 @@
 @group(0) @binding(5) var<storage, read> instances: array<Instance>;
 @group(0) @binding(6) var<storage, read_write> cluster_list: array<u32>;
 @group(0) @binding(7) var<storage, read_write> dispatch: array<atomic<u32>>;
-@group(0) @binding(8) var<storage, read> view_planes: array<vec4f, 6>;
+@group(0) @binding(8) var<storage, read> view_planes: array<vec4f, 7>;   // 6 planes, flags
 
 // Smallest angle, as a cosine margin, between the view rays and any triangle plane of a
 // culled cluster: near edge-on triangles are left to setup, whose snapped winding decides.
 const CONE_MARGIN: f32 = 0.02;
 
 // The sphere (world space) lies wholly outside one plane of the view volume, so every
-// vertex does and setup's frustum test would reject every triangle. (Only finite values
-// decide: setup must still see, and report, non-finite vertices.)
+// vertex does and setup's frustum test would reject every triangle.
 fn outside_view(centre: vec3f, radius: f32) -> bool {
     var out = false;
     for (var k = 0u; k < 6u; k++) {
@@ -45,8 +46,8 @@ fn outside_view(centre: vec3f, radius: f32) -> bool {
 // The sphere lies wholly on the negative side of clip-space plane p (p . (x, 1) >= 0 inside).
 fn outside_plane(p: vec4f, centre: vec3f, radius: f32) -> bool {
     let d = dot(p.xyz, centre) + p.w;
-    let reach = radius * length(p.xyz) * 1.0001 + 1e-6 * abs(p.w);
-    return d < -reach && abs(d) < 1e30 && reach < 1e30;
+    let reach = radius * length(p.xyz) * 1.0001 + 1e-6 * (length(p.xyz) * (length(centre) + radius) + abs(p.w));
+    return d < -reach;
 }
 
 // Every triangle of cluster c faces away from the camera (back-face culled instances whose
@@ -95,9 +96,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     // stretch of a general affine map (its Frobenius norm)
     let frobenius = length(vec3f(length(model[0].xyz), length(model[1].xyz), length(model[2].xyz)));
     let radius = cl.sphere.w * select(frobenius, scale, scale > 0.0);
-    var keep = cl.cone.w < NO_BOUNDS + 0.5 || !outside_view(centre, radius);
+    // only finite bounds decide: setup must still see, and report, non-finite vertices
+    var keep = cl.cone.w < NO_BOUNDS + 0.5 || !finite(vec4f(centre, radius)) || radius > 1e30 ||
+               !outside_view(centre, radius);
 #ifndef DEPTH_ONLY
-    keep = keep && !(scale > 0.0 && back_facing(cl, centre, radius, model));
+    keep = keep && !(scale > 0.0 && view_planes[6].x > 0.5 && back_facing(cl, centre, radius, model));
 #endif
 #endif
     if (keep) {
