@@ -119,7 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--background", type=lambda s: _floats(s, 4, "background"), default=None,
                    help="sRGB r,g,b,a in [0, 1]")
     r.add_argument("--device", help="cpu, gpu, or part of the adapter name (default: $WGRASTER_DEVICE)")
-    r.add_argument("--profile", action="store_true", help="print per-pass timings")
+    r.add_argument("--profile", action="store_true",
+                   help="print per-pass timings of a second, warm frame")
     sub.add_parser("info", help="show the Vulkan adapter and the visibility-buffer path")
     b = sub.add_parser("bench", help="benchmark against lavapipe's own raster pipeline", add_help=False)
     b.add_argument("args", nargs=argparse.REMAINDER)
@@ -186,6 +187,8 @@ def cmd_render(args) -> int:
             if hasattr(light, "shadow"):
                 light.shadow = Shadow(resolution=args.shadows, pcf=args.pcf)
     with Renderer(args.device) as r:
+        if args.profile:    # a first frame compiles the pipelines and uploads the scene
+            r.render(scene, cam, outputs=args.outputs)
         frame = r.render(scene, cam, outputs=args.outputs, profile=args.profile)
     frame.save(args.output)
     print(f"wrote {args.output} ({cam.width}x{cam.height}, {frame.meta['device']})")
