@@ -159,3 +159,33 @@ def test_cluster_bounds_hold_every_vertex_and_normal():
     bad[5] = len(pos) + np.arange(3)
     assert cluster_bounds(line, bad, np.zeros(64, np.int64)).reshape(-1, 8)[0, 7] == NO_CONE
     assert cluster_bounds(pos, faces[:64], np.zeros(64, np.int64)).reshape(-1, 8)[0, 7] > 0.5
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_scenes_render_the_same_with_every_culling_off(renderer, seed):
+    """Random rotated, scaled and translated spheres (some double-sided), lights with or
+    without shadow maps, perspective and orthographic cameras anywhere, inside the scene
+    too: cluster and tile occlusion culling together change no output."""
+    rng = np.random.default_rng(seed)
+    scene = wr.Scene()
+    for _ in range(rng.integers(1, 6)):
+        t = (wr.translate(*rng.uniform(-3, 3, 3)) @ wr.rotate(rng.normal(size=3), rng.uniform(0, 6)) @
+             wr.scale(rng.uniform(0.3, 2)))
+        scene.add(sphere(int(rng.integers(2, 5))), transform=t,
+                  material=wr.Material(color=tuple(rng.uniform(0.2, 1, 3)), double_sided=bool(rng.random() < 0.2)))
+    scene.add(wr.DirectionalLight(direction=tuple(rng.normal(size=3)), shadow=bool(seed % 3 == 0)))
+    eye = rng.normal(size=3) * rng.uniform(0.5, 8)
+    if seed % 4 == 1:
+        camera = wr.Camera.orthographic_look_at(eye, (0, 0, 0), height_extent=rng.uniform(2, 8), width=96, height=64)
+    else:
+        camera = wr.Camera.look_at(eye, rng.uniform(-1, 1, 3), fov_y=rng.uniform(20, 100), width=96, height=64,
+                                   near=0.05)
+    outs = []
+    for on in (False, True):
+        renderer.cluster_culling = renderer.occlusion_culling = on
+        try:
+            outs.append(renderer.render(scene, camera, outputs=("color", "depth", "triangle_id", "instance_id")))
+        finally:
+            renderer.cluster_culling = renderer.occlusion_culling = True
+    for name in ("color", "depth", "triangle_id", "instance_id"):
+        assert np.array_equal(getattr(outs[0], name), getattr(outs[1], name)), name
