@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from reference import rasterize
 
 import wgraster as wr
 
@@ -38,6 +39,26 @@ def soup_scene(tris: np.ndarray, double_sided: bool = True) -> wr.Scene:
     scene.add(wr.Mesh.from_arrays(tris.reshape(-1, 3), faces),
               material=wr.Material(double_sided=double_sided, shading="flat"))
     return scene
+
+
+def clip_of(tris: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) clip-space (x, y, z) triangles as (T, 3, 4) float32 with w = 1."""
+    return np.concatenate([tris, np.ones(tris.shape[:2] + (1,))], -1).astype(np.float32)
+
+
+def check_ids(renderer: wr.Renderer, tris: np.ndarray, name: str, width: int, height: int,
+              double_sided: bool = True):
+    """Render the soup ``tris`` through the identity camera and require the triangle-id
+    buffer to equal the NumPy reference's (a diff image on failure); returns the reference."""
+    frame = renderer.render(soup_scene(tris, double_sided), ndc_camera(width, height),
+                            outputs=("triangle_id",))
+    ref = rasterize(clip_of(tris), width, height, cull_back=np.full(len(tris), not double_sided))
+    got = frame.triangle_id
+    if not np.array_equal(got, ref.ids):
+        path = save_diff(name, got, ref.ids)
+        bad = np.argwhere(got != ref.ids)
+        pytest.fail(f"{len(bad)} pixels differ from the reference, e.g. {bad[:5].tolist()}; diff: {path}")
+    return ref
 
 
 def save_diff(name: str, got: np.ndarray, want: np.ndarray) -> str:

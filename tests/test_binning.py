@@ -6,10 +6,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ndc_camera, save_diff, soup_scene
-from reference import rasterize
+from conftest import check_ids, ndc_camera, soup_scene
 
 W, H = 320, 240
+
+
+def big_triangles(rng: np.random.Generator, n: int, spread: float, radius: float) -> np.ndarray:
+    """(n, 3, 2) screen xy of n equilateral triangles of circumradius ``radius`` (NDC), turned
+    at random, centred uniformly in [-spread, spread]^2."""
+    centre = rng.uniform(-spread, spread, (n, 1, 2))
+    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
+    return centre + radius * np.stack([np.cos(angle), np.sin(angle)], -1)
 
 
 def layers(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -17,10 +24,7 @@ def layers(rng: np.random.Generator, n: int) -> np.ndarray:
     in random order, plus an exact copy of the nearest one (same depth, higher id, so it
     loses every pixel: culling the original because of its copy would show) and a copy one
     float32 step behind it (culling the original because of that one would show too)."""
-    centre = rng.uniform(-0.8, 0.8, (n, 1, 2))
-    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
-    xy = centre + 1.3 * np.stack([np.cos(angle), np.sin(angle)], -1)
-    xy = np.round(xy * 1024) / 1024
+    xy = np.round(big_triangles(rng, n, 0.8, 1.3) * 1024) / 1024
     z = rng.permutation(n) / n * 0.8 + 0.1
     tris = np.concatenate([xy, np.repeat(z[:, None, None], 3, axis=1)], -1)
     front = tris[np.argmin(z)]
@@ -42,13 +46,7 @@ def list_entries(renderer) -> tuple[int, int]:
 @pytest.mark.parametrize("seed", range(3))
 def test_occlusion_culling_keeps_every_visible_pixel(request, which, seed):
     renderer = request.getfixturevalue(which)
-    tris = layers(np.random.default_rng(seed), 60)
-    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), outputs=("triangle_id",))
-    clip = np.concatenate([tris, np.ones(tris.shape[:2] + (1,))], -1).astype(np.float32)
-    ref = rasterize(clip, W, H)
-    if not np.array_equal(frame.triangle_id, ref.ids):
-        path = save_diff(f"occlusion_{which}_{seed}", frame.triangle_id, ref.ids)
-        pytest.fail(f"{np.sum(frame.triangle_id != ref.ids)} pixels differ from the reference; diff: {path}")
+    check_ids(renderer, layers(np.random.default_rng(seed), 60), f"occlusion_{which}_{seed}", W, H)
     count, kept = list_entries(renderer)
     # about 60 layers deep: most entries lie behind a tile's nearest covering triangle
     assert kept < 0.5 * count, (kept, count)
@@ -63,16 +61,9 @@ def test_tilted_layers_are_culled_by_their_depth_over_each_tile(request, which):
     renderer = request.getfixturevalue(which)
     rng = np.random.default_rng(11)
     n = 40
-    centre = rng.uniform(-0.6, 0.6, (n, 1, 2))
-    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
-    xy = np.round((centre + 1.4 * np.stack([np.cos(angle), np.sin(angle)], -1)) * 1024) / 1024
+    xy = np.round(big_triangles(rng, n, 0.6, 1.4) * 1024) / 1024
     z = 0.1 + 0.01 * rng.permutation(n)[:, None] + 0.06 * xy[..., 0]
-    tris = np.concatenate([xy, z[..., None]], -1)
-    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), outputs=("triangle_id",))
-    ref = rasterize(np.concatenate([tris, np.ones((n, 3, 1))], -1).astype(np.float32), W, H)
-    if not np.array_equal(frame.triangle_id, ref.ids):
-        path = save_diff(f"tilted_{which}", frame.triangle_id, ref.ids)
-        pytest.fail(f"{np.sum(frame.triangle_id != ref.ids)} pixels differ from the reference; diff: {path}")
+    check_ids(renderer, np.concatenate([xy, z[..., None]], -1), f"tilted_{which}", W, H)
     count, kept = list_entries(renderer)
     assert kept < 0.25 * count, (kept, count)
 
@@ -86,9 +77,7 @@ def test_culling_changes_no_pixel_of_intersecting_tilted_triangles(request, whic
     renderer = request.getfixturevalue(which)
     rng = np.random.default_rng(12)
     n = 50
-    centre = rng.uniform(-0.7, 0.7, (n, 1, 2))
-    angle = rng.uniform(0, 2 * np.pi, (n, 1)) + np.array([0.0, 2.0, 4.0]) * np.pi / 3
-    xy = centre + 1.2 * np.stack([np.cos(angle), np.sin(angle)], -1)
+    xy = big_triangles(rng, n, 0.7, 1.2)
     z = rng.uniform(0.05, 0.95, (n, 3))
     scene = soup_scene(np.concatenate([xy, z[..., None]], -1))
     frames = []
@@ -112,9 +101,6 @@ def test_nothing_is_culled_without_a_covering_triangle(renderer):
     xy = np.stack([np.stack([x0, np.full(40, -1.2)], -1), np.stack([x0 + 0.03, np.full(40, 1.2)], -1),
                    np.stack([x0 + 0.05, np.full(40, -1.2)], -1)], 1)
     z = np.repeat((rng.permutation(40) / 40 * 0.8 + 0.1)[:, None, None], 3, axis=1)
-    tris = np.concatenate([xy, z], -1)
-    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), outputs=("triangle_id",))
-    ref = rasterize(np.concatenate([tris, np.ones((40, 3, 1))], -1).astype(np.float32), W, H)
-    assert np.array_equal(frame.triangle_id, ref.ids)
+    check_ids(renderer, np.concatenate([xy, z], -1), "slivers", W, H)
     count, kept = list_entries(renderer)
     assert count > 0 and kept == count

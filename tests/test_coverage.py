@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ndc_camera, save_diff, soup_scene
+from conftest import check_ids, clip_of, ndc_camera, soup_scene
 from reference import rasterize
 
 import wgraster as wr
 
 W, H = 256, 192
-
-
-def clip_of(tris: np.ndarray) -> np.ndarray:
-    return np.concatenate([tris, np.ones(tris.shape[:2] + (1,))], -1).astype(np.float32)
 
 
 def screen_to_ndc(sx, sy, width=W, height=H):
@@ -32,16 +28,7 @@ def random_tris(rng, n, lo, hi, width=W, height=H, quantum=1 / 1024):
 
 
 def check(renderer, tris, name, width=W, height=H, double_sided=True):
-    frame = renderer.render(soup_scene(tris, double_sided), ndc_camera(width, height),
-                            outputs=("triangle_id",))
-    ref = rasterize(clip_of(tris), width, height,
-                    cull_back=np.full(len(tris), not double_sided))
-    got = frame.triangle_id
-    if not np.array_equal(got, ref.ids):
-        path = save_diff(name, got, ref.ids)
-        bad = np.argwhere(got != ref.ids)
-        pytest.fail(f"{len(bad)} pixels differ from the reference, e.g. {bad[:5].tolist()}; diff: {path}")
-    return ref
+    return check_ids(renderer, tris, name, width, height, double_sided)
 
 
 @pytest.mark.parametrize("seed", range(6))

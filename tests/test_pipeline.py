@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from conftest import ndc_camera, soup_scene
+from conftest import clip_of, ndc_camera, soup_scene
 from reference import rasterize
 
 import wgraster as wr
@@ -150,7 +150,7 @@ def test_nothing_is_dropped_when_bins_overflow():
     with wr.Renderer() as r:
         frame = r.render(soup_scene(tris), ndc_camera(96, 96), outputs=("triangle_id",))
         assert r.retries >= 1
-    ref = rasterize(np.concatenate([tris, np.ones((n, 3, 1))], -1).astype(np.float32), 96, 96)
+    ref = rasterize(clip_of(tris), 96, 96)
     assert np.array_equal(frame.triangle_id, ref.ids)
 
 
@@ -163,7 +163,7 @@ def test_a_million_tiny_triangles_in_one_corner(renderer):
     z = np.repeat((rng.permutation(n)[:, None] + 1) / (n + 2), 3, axis=1)
     tris = np.stack([x, y, z], -1)
     frame = renderer.render(soup_scene(tris), ndc_camera(128, 128), outputs=("triangle_id",))
-    ref = rasterize(np.concatenate([tris, np.ones((n, 3, 1))], -1).astype(np.float32), 128, 128)
+    ref = rasterize(clip_of(tris), 128, 128)
     assert np.array_equal(frame.triangle_id, ref.ids)
 
 
@@ -270,7 +270,7 @@ def test_every_pixel_gets_its_outputs_from_background_or_shade(request, which, s
     scene.background = (0.2, 0.4, 0.6, 1.0)
     scene.add(wr.DirectionalLight(direction=(0.3, 0.2, -1)))
     f = renderer.render(scene, ndc_camera(w, h), outputs=wr.OUTPUTS)
-    ref = rasterize(np.concatenate([tris, np.ones((6, 3, 1))], -1).astype(np.float32), w, h)
+    ref = rasterize(clip_of(tris), w, h)
     assert np.array_equal(f.triangle_id, ref.ids)
     bg, hit = ref.ids < 0, ref.ids >= 0
     assert bg.any() and hit.any()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from conftest import ndc_camera, soup_scene
+from conftest import clip_of, ndc_camera, soup_scene
 from reference import rasterize
 
 import wgraster as wr
@@ -37,7 +37,7 @@ def test_huge_triangle_poking_into_a_corner(renderer, k):
     x, y = 2 * s[:, 0] / w - 1, 1 - 2 * s[:, 1] / h
     tri = np.stack([x, y, np.full(3, 0.5)], -1)[None]
     got = renderer.render(soup_scene(tri), ndc_camera(w, h), outputs=("triangle_id",)).triangle_id
-    want = rasterize(np.concatenate([tri, np.ones((1, 3, 1))], -1).astype(np.float32), w, h).ids
+    want = rasterize(clip_of(tri), w, h).ids
     assert np.array_equal(got, want) and (want == 0).sum() > 30
 
 
