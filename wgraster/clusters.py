@@ -1,11 +1,18 @@
 """Clusters of 64 consecutive triangles with the bounds the cull_clusters pass tests: a
 bounding sphere and a cone that holds every triangle's normal (model space). Meshes whose
 triangle order is spatially coherent (most are: scans, subdivided and generated meshes)
-give tight cones, so clusters that face away from the camera are never set up."""
+give tight cones, so clusters that face away from the camera are never set up. Also when
+that back-face test holds at all: for a node (``similarity_scale``) and a camera
+(``cone_culling_applies``)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from .camera import Camera
 
 CLUSTER = 64            # triangles per cluster (setup's workgroup; CLUSTER in cull_clusters.wgsl)
 CLUSTER_WORDS = 8       # struct Cluster: sphere (centre, radius), cone (axis, cos of half-angle)
@@ -61,3 +68,33 @@ def cluster_bounds(positions: np.ndarray, faces: np.ndarray, node_of: np.ndarray
     out[:nc, 4:7] = axis
     out[:nc, 7] = cos
     return out.ravel()
+
+
+def similarity_scale(m: np.ndarray) -> float:
+    """The uniform scale of an affine transform that is a rotation times a scale (not
+    mirrored), else 0: only then do normal cones transform to normal cones."""
+    a = m[:3, :3]
+    g = a.T @ a
+    s2 = np.trace(g) / 3
+    if np.linalg.det(a) <= 0 or np.abs(g - s2 * np.eye(3)).max() > 1e-6 * s2:
+        return 0.0
+    return float(np.sqrt(s2))
+
+
+def cone_culling_applies(camera: Camera) -> bool:
+    """Whether cull_clusters' back-face test, which looks from ``camera.eye`` (perspective) or
+    along ``camera.forward`` (orthographic) and takes counter-clockwise triangles seen from
+    outside as front faces, matches the winding setup sees through this camera's matrices.
+    Screen x, y and w are Q (p, 1) with Q the matrix's rows 0, 1, 3: its null vector is the
+    centre of projection, and the winding flips with the sign of det(Q[:, :3]) (perspective)
+    or of (row 0 x row 1) . forward (orthographic)."""
+    m = (camera.projection_matrix @ camera.view_matrix).astype(np.float64)
+    q = m[[0, 1, 3]]
+    scale = np.abs(q).max()
+    if camera.orthographic:
+        a = np.cross(q[0, :3], q[1, :3])
+        forward = camera.forward
+        return bool(np.allclose(q[2], (0, 0, 0, q[2, 3]), atol=1e-9 * scale) and q[2, 3] > 0 and
+                    np.linalg.norm(np.cross(a, forward)) <= 1e-6 * np.linalg.norm(a) and a @ forward < 0)
+    centre = np.append(camera.eye, 1.0)
+    return bool(np.abs(q @ centre).max() <= 1e-6 * scale * np.abs(centre).max() and np.linalg.det(q[:, :3]) < 0)

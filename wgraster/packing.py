@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
+from .clusters import cone_culling_applies
 from .scene import SHADING_MODES, AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
 from .shadows import ShadowView
 
@@ -77,25 +78,6 @@ def pack_view_planes(camera: Camera) -> np.ndarray:
     out[:24] = planes.ravel()
     out[24] = 1.0 if cone_culling_applies(camera) else 0.0
     return out
-
-
-def cone_culling_applies(camera: Camera) -> bool:
-    """Whether cull_clusters' back-face test, which looks from ``camera.eye`` (perspective) or
-    along ``camera.forward`` (orthographic) and takes counter-clockwise triangles seen from
-    outside as front faces, matches the winding setup sees through this camera's matrices.
-    Screen x, y and w are Q (p, 1) with Q the matrix's rows 0, 1, 3: its null vector is the
-    centre of projection, and the winding flips with the sign of det(Q[:, :3]) (perspective)
-    or of (row 0 x row 1) . forward (orthographic)."""
-    m = (camera.projection_matrix @ camera.view_matrix).astype(np.float64)
-    q = m[[0, 1, 3]]
-    scale = np.abs(q).max()
-    if camera.orthographic:
-        a = np.cross(q[0, :3], q[1, :3])
-        forward = camera.forward
-        return bool(np.allclose(q[2], (0, 0, 0, q[2, 3]), atol=1e-9 * scale) and q[2, 3] > 0 and
-                    np.linalg.norm(np.cross(a, forward)) <= 1e-6 * np.linalg.norm(a) and a @ forward < 0)
-    centre = np.append(camera.eye, 1.0)
-    return bool(np.abs(q @ centre).max() <= 1e-6 * scale * np.abs(centre).max() and np.linalg.det(q[:, :3]) < 0)
 
 
 def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:

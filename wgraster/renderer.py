@@ -11,7 +11,7 @@ import wgpu
 
 from . import packing as pk
 from .camera import Camera
-from .clusters import CLUSTER, cluster_bounds
+from .clusters import CLUSTER, cluster_bounds, similarity_scale
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
 from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan, row_blocks
@@ -220,9 +220,10 @@ class Renderer:
         self._upload("view_planes", np.concatenate(
             [pk.pack_view_planes(c) for c in [camera] + [v.camera for v in views]]))
         self._upload("chunk", pk.pack_chunks(chunks))
-        cells = [max(self._tess_level(n), 1) ** 2 for _, n in nodes]
-        cone = [0.0 if self._tess_level(n) or n.material.double_sided else _similarity_scale(m)
-                for (_, n), m in zip(nodes, models, strict=True)]
+        levels = [self._tess_level(n) for _, n in nodes]
+        cells = [max(lv, 1) ** 2 for lv in levels]
+        cone = [0.0 if lv or n.material.double_sided else similarity_scale(m)
+                for (_, n), m, lv in zip(nodes, models, levels, strict=True)]
         self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells, cone))
         textures = list({id(t): t for m in materials for t in m.maps if t is not None}.values())
         key = tuple(t.version for t in textures)
@@ -485,14 +486,3 @@ class Renderer:
             if "instance_id" in outputs:
                 f.instance_id = ids[..., 1].copy()
         return f
-
-
-def _similarity_scale(m: np.ndarray) -> float:
-    """The uniform scale of an affine transform that is a rotation times a scale (not
-    mirrored), else 0: only then do normal cones transform to normal cones."""
-    a = m[:3, :3]
-    g = a.T @ a
-    s2 = np.trace(g) / 3
-    if np.linalg.det(a) <= 0 or np.abs(g - s2 * np.eye(3)).max() > 1e-6 * s2:
-        return 0.0
-    return float(np.sqrt(s2))
