@@ -5,7 +5,7 @@ early-outs, uniform loops over tile lists, few per-pixel loads) rest on these nu
 row is one small kernel over 2^21 invocations (workgroups of 64), timed as the best of 6
 submissions of 4 dispatches; ns per invocation.
 
-    python benchmarks/lavapipe_costs.py [--device cpu|gpu|NAME]
+    python benchmarks/lavapipe_costs.py [--device cpu|gpu|NAME] [--invocations N]
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import wgpu
 
 from wgraster.device import select_adapter
 
-N = 1 << 21          # invocations per dispatch
+N = 1 << 21          # invocations per dispatch (default)
 M = 1 << 20          # entries of the big table (16 MiB of vec4f: beyond the caches)
 
 HEADER = """
@@ -61,14 +61,19 @@ PROLOGUE = "_ = &tab; let g = gid.x + gid.y * 65535u * 64u; let i = idx[g]; let 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--device", default=None, help="cpu, gpu or a substring of the adapter name")
+    ap.add_argument("--invocations", type=int, default=N,
+                    help=f"invocations per dispatch, a multiple of 64 up to {N} (default)")
     args = ap.parse_args(argv)
+    n = args.invocations
+    if not (64 <= n <= N and n % 64 == 0):
+        ap.error(f"--invocations must be a multiple of 64 in 64..{N}")
     adapter = select_adapter(args.device)
     dev = adapter.request_device_sync()
     rng = np.random.default_rng(0)
     storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC
-    b_idx = dev.create_buffer_with_data(data=rng.integers(0, M, N).astype(np.uint32), usage=storage)
+    b_idx = dev.create_buffer_with_data(data=rng.integers(0, M, n).astype(np.uint32), usage=storage)
     b_tab = dev.create_buffer_with_data(data=rng.random((M, 4), dtype=np.float32), usage=storage)
-    b_out = dev.create_buffer(size=N * 16, usage=storage)
+    b_out = dev.create_buffer(size=n * 16, usage=storage)
     info = adapter.info
     print(f"adapter: {info.get('device', '?')} ({info.get('adapter_type', '?')}, {info.get('backend_type', '?')})")
     print("\n| kernel | ns / invocation | minus baseline |\n| --- | --- | --- |")
@@ -87,13 +92,13 @@ def main(argv: list[str] | None = None) -> int:
                 cp = enc.begin_compute_pass()
                 cp.set_pipeline(pipe)
                 cp.set_bind_group(0, group)
-                cp.dispatch_workgroups(N // 64)
+                cp.dispatch_workgroups(n // 64)
                 cp.end()
             t0 = time.perf_counter()
             dev.queue.submit([enc.finish()])
             dev.queue.read_buffer(b_out, 0, 16)     # waits for the work
             best = min(best, (time.perf_counter() - t0) / 4)
-        ns = best * 1e9 / N
+        ns = best * 1e9 / n
         base = ns if base is None else base
         print(f"| {name} | {ns:.2f} | {ns - base:+.2f} |", flush=True)
     return 0
