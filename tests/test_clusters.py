@@ -189,3 +189,22 @@ def test_random_scenes_render_the_same_with_every_culling_off(renderer, seed):
             renderer.cluster_culling = renderer.occlusion_culling = True
     for name in ("color", "depth", "triangle_id", "instance_id"):
         assert np.array_equal(getattr(outs[0], name), getattr(outs[1], name)), name
+
+
+@pytest.mark.parametrize("transform", [
+    wr.scale(1e37) @ wr.translate(-30, 0, 0),          # far outside the view, clip coordinates overflow
+    wr.scale(1e37) @ wr.translate(0, -40, 0),          # below the view, overflowing too
+])
+def test_overflowing_clusters_are_reported_not_culled(renderer, transform):
+    """A cluster whose world bounds are not finite-and-sane is never dropped: setup must see
+    its triangles to count the NaN/inf clip coordinates, with cluster culling on as off."""
+    scene = wr.Scene()
+    scene.add(sphere(3), transform=transform)
+    camera = wr.Camera.look_at(eye=(0, 0, 3), width=32, height=32)
+    for cull in (False, True):
+        renderer.cluster_culling = cull
+        try:
+            with pytest.raises(ValueError, match="NaN/inf"):
+                renderer.render(scene, camera)
+        finally:
+            renderer.cluster_culling = True
