@@ -384,6 +384,9 @@ class Scene:
         self.nodes: list[Node] = []
         self.lights: list[Light] = []
         self.background = background
+        # node -> (mesh version, world transform bytes, vertex min, vertex max): bounds()
+        # runs every frame with shadow maps; a static node's vertices are transformed once
+        self._vertex_bounds: dict[int, tuple] = {}
 
     @property
     def background(self) -> tuple[float, float, float, float]:
@@ -433,9 +436,14 @@ class Scene:
             if node.mesh is None:
                 continue
             m = node.world_transform()
-            p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+            key = (node.mesh.version, m.tobytes())
+            cached = self._vertex_bounds.get(id(node))
+            if cached is None or cached[0] != key:
+                p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+                cached = (key, p.min(0), p.max(0))
+                self._vertex_bounds[id(node)] = cached
             pad = 0.0
             if node.material.displacement_mode == "geometry" and node.material.displacement_map is not None:
                 pad = node.material.displacement_scale * float(np.linalg.norm(m[:3, :3], 2))
-            lo, hi = np.minimum(lo, p.min(0) - pad), np.maximum(hi, p.max(0) + pad)
+            lo, hi = np.minimum(lo, cached[1] - pad), np.maximum(hi, cached[2] + pad)
         return lo, hi

@@ -47,12 +47,14 @@ def _range_from(eye: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float,
 
 def shadow_views(scene: Scene) -> list[ShadowView]:
     """Every shadow map the scene's lights ask for, in light order (cube faces in a row)."""
+    direct: list[Light] = [light for light in scene.lights if hasattr(light, "shadow")]
+    if all(light.shadow is None for light in direct):
+        return []       # (before the bounds, which transform every vertex)
     lo, hi = scene.bounds()
     if not np.all(np.isfinite(lo)):
         return []
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
-    direct: list[Light] = [light for light in scene.lights if hasattr(light, "shadow")]
     views: list[ShadowView] = []
     for i, light in enumerate(direct):
         s = light.shadow
