@@ -467,18 +467,19 @@ class Renderer:
 
     def _frame(self, camera: Camera, outputs: tuple[str, ...], data: dict[str, bytes],
                timings: dict[str, float]) -> Frame:
+        # data holds this frame's own copies of the buffers: the outputs are views of them
         h, w = camera.height, camera.width
         f = Frame(camera=camera, timings=timings, meta={
             "device": self.info.name, "visibility_path": self.info.visibility_path,
             "width": w, "height": h})
         if "color" in outputs:
-            f.color = np.frombuffer(data["out_color"], np.uint8)[: h * w * 4].reshape(h, w, 4).copy()
+            f.color = np.frombuffer(data["out_color"], np.uint8)[: h * w * 4].reshape(h, w, 4)
         if "color_linear" in outputs:
-            f.color_linear = np.frombuffer(data["out_linear"], np.float32)[: h * w * 4].reshape(h, w, 4).copy()
+            f.color_linear = np.frombuffer(data["out_linear"], np.float32)[: h * w * 4].reshape(h, w, 4)
         if "depth" in outputs:
-            f.depth = np.frombuffer(data["out_depth"], np.float32)[: h * w].reshape(h, w).copy()
+            f.depth = np.frombuffer(data["out_depth"], np.float32)[: h * w].reshape(h, w)
         if "normal" in outputs:
-            f.normal = np.frombuffer(data["out_normal"], np.float32)[: h * w * 3].reshape(h, w, 3).copy()
+            f.normal = np.frombuffer(data["out_normal"], np.float32)[: h * w * 3].reshape(h, w, 3)
         if "triangle_id" in outputs or "instance_id" in outputs:
             ids = np.frombuffer(data["out_ids"], np.int32)[: h * w * 2].reshape(h, w, 2)
             if "triangle_id" in outputs:
