@@ -41,12 +41,12 @@ fn list_block(b: u32, coherent_block: bool) {
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
     let b = linear_index(gid, nwg);
-    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
-    if (b >= row_blocks * frame.size.y) {
+    if (b >= row_blocks() * frame.size.y) {
         return;
     }
-    let y = b / row_blocks;
-    let x0 = (b % row_blocks) * SHADE_BLOCK;
+    let origin = block_origin(b);
+    let x0 = origin.x;
+    let y = origin.y;
     let x1 = min(x0 + SHADE_BLOCK, frame.size.x);
     var covered = false;
     var one = true;         // every covered pixel shows the same triangle

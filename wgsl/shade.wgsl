@@ -193,9 +193,9 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     if (entry == 0u) {
         return;     // past the end of the list
     }
-    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
-    let y = (entry - 1u) / row_blocks;
-    let x0 = ((entry - 1u) % row_blocks) * SHADE_BLOCK;
+    let origin = block_origin(entry - 1u);
+    let x0 = origin.x;
+    let y = origin.y;
     var tri = 0u;
     var covered = array<bool, SHADE_BLOCK>();
     for (var k = 0u; k < SHADE_BLOCK; k++) {
@@ -221,8 +221,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     if (entry == 0u) {
         return;     // past the end of the list
     }
-    let row_blocks = (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
-    let gid = vec2u(((entry - 1u) % row_blocks) * SHADE_BLOCK + lid % SHADE_BLOCK, (entry - 1u) / row_blocks);
+    let gid = block_origin(entry - 1u) + vec2u(lid % SHADE_BLOCK, 0u);
     if (gid.x >= frame.size.x) {
         return;
     }

@@ -10,6 +10,15 @@
 // shaded one thread per pixel.
 const SHADE_BLOCK: u32 = 8u;
 const SHADE_WG: u32 = 64u;      // shade's workgroup size
+// Row blocks per image row, and the first pixel (x, y) of row block b (row-major).
+fn row_blocks() -> u32 {
+    return (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
+}
+
+fn block_origin(b: u32) -> vec2u {
+    return vec2u((b % row_blocks()) * SHADE_BLOCK, b / row_blocks());
+}
+
 // words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
 // blocks) the grid's x, y, z and the list's length
 const GRID_PIXELS: u32 = 0u;
