@@ -4,7 +4,7 @@ The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Read
 file top to bottom is reading the pipeline:
 
     [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
-    [light_vertices] -> raster -> background (writes empty pixels, lists the row blocks
+    [light_vertices] -> raster -> background (writes the background, lists the row blocks
     with geometry) -> shade (those blocks only: a thread per block where the block shows one
     triangle, else a thread per pixel)
     where raster = per chunk of triangles: [clear bins, cull_clusters (back-facing clusters
@@ -210,7 +210,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
         Clear("shade_grid"),
         Clear("pixel_blocks"),
         Clear("coherent_blocks"),
-        Dispatch("background", out_defines, ((
+        Dispatch("background", out_defines | ({"ALIGNED_ROWS"} if width % SHADE_BLOCK == 0 else set()), ((
             Bind("frame"), Bind("vis"), Bind("pixel_blocks"), Bind("shade_grid"), Bind("out_color"),
             *out_binds, Bind("coherent_blocks")),), linear_grid(row_blocks(width, height))),
     ]

@@ -1,10 +1,15 @@
 // background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). Writes the
-// background outputs of its empty pixels and, when any pixel of the block holds geometry,
-// appends the block to one of shade's two lists, growing that list's indirect grid: the
-// coherent list when all its covered pixels show one triangle, else the pixel list.
-// Reads: frame, vis. Writes: out_color and the requested AOVs (background pixels only),
-//        pixel_blocks, coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch
-//        (the shade_grid buffer, named for grow_grid: the two grids and list lengths at
+// background outputs of all its pixels (shade then overwrites the covered ones) and, when
+// any pixel of the block holds geometry, appends the block to one of shade's two lists,
+// growing that list's indirect grid: the coherent list when all its covered pixels show one
+// triangle, else the pixel list.
+// With ALIGNED_ROWS (image width a multiple of SHADE_BLOCK, so a block starts on a multiple
+// of 8 pixels) a block is read as 4 vec4 loads and written as 2 vec4 stores per 32-bit
+// output: on a CPU backend each load or store instruction costs about the same whatever
+// its width, and this pass touches every pixel.
+// Reads: frame, vis. Writes: out_color and the requested AOVs, pixel_blocks,
+//        coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch (the
+//        shade_grid buffer, named for grow_grid: the two grids and list lengths at
 //        GRID_PIXELS and GRID_COHERENT).
 #import types
 #import dispatch
@@ -13,15 +18,75 @@
 #import outputs
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> vis: array<vec2u>;
 @group(0) @binding(2) var<storage, read_write> pixel_blocks: array<u32>;
 @group(0) @binding(3) var<storage, read_write> dispatch: array<atomic<u32>>;
+@group(0) @binding(9) var<storage, read_write> coherent_blocks: array<u32>;
+#ifdef ALIGNED_ROWS
+@group(0) @binding(1) var<storage, read> vis: array<vec4u>;             // two keys each
+@group(0) @binding(4) var<storage, read_write> out_color: array<vec4u>;
+@group(0) @binding(5) var<storage, read_write> out_linear: array<vec4f>;
+@group(0) @binding(6) var<storage, read_write> out_depth: array<vec4f>;
+@group(0) @binding(7) var<storage, read_write> out_normal: array<vec4f>;
+@group(0) @binding(8) var<storage, read_write> out_ids: array<vec4i>;
+#else
+@group(0) @binding(1) var<storage, read> vis: array<vec2u>;
 @group(0) @binding(4) var<storage, read_write> out_color: array<u32>;
 @group(0) @binding(5) var<storage, read_write> out_linear: array<vec4f>;
 @group(0) @binding(6) var<storage, read_write> out_depth: array<f32>;
 @group(0) @binding(7) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(8) var<storage, read_write> out_ids: array<vec2i>;
-@group(0) @binding(9) var<storage, read_write> coherent_blocks: array<u32>;
+#endif
+
+// The background outputs: colour, infinite depth, zero normal, ids -1, written to the
+// pixels [p0, p0 + count) of one row block.
+fn write_background(p0: u32, count: u32) {
+    let bg = unpack4x8unorm(frame.background);
+    let linear = vec4f(srgb_to_linear(bg.rgb), bg.a);
+    let inf = bitcast<f32>(0x7f800000u);
+#ifdef ALIGNED_ROWS
+    for (var k = 0u; k < SHADE_BLOCK / 4u; k++) {
+        out_color[p0 / 4u + k] = vec4u(frame.background);
+#ifdef OUT_DEPTH
+        out_depth[p0 / 4u + k] = vec4f(inf);
+#endif
+#ifdef OUT_IDS
+        out_ids[p0 / 2u + 2u * k] = vec4i(-1);
+        out_ids[p0 / 2u + 2u * k + 1u] = vec4i(-1);
+#endif
+    }
+#ifdef OUT_NORMAL
+    for (var k = 0u; k < 3u * SHADE_BLOCK / 4u; k++) {
+        out_normal[3u * p0 / 4u + k] = vec4f(0.0);
+    }
+#endif
+#ifdef OUT_LINEAR
+    for (var p = p0; p < p0 + SHADE_BLOCK; p++) {
+        out_linear[p] = linear;
+    }
+#endif
+#else
+    for (var p = p0; p < p0 + count; p++) {
+        out_color[p] = frame.background;
+        write_aovs(p, linear, inf, vec3f(0.0), vec2i(-1, -1));
+    }
+#endif
+}
+
+// What a block shows so far: whether any pixel is covered, and whether every covered pixel
+// shows the same triangle (id key `first`).
+struct Seen {
+    covered: bool,
+    one: bool,
+    first: u32,
+}
+
+fn see(seen: ptr<function, Seen>, key: vec2u) {
+    if (key.y != 0u) {
+        (*seen).one = (*seen).one && (!(*seen).covered || key.x == (*seen).first);
+        (*seen).covered = true;
+        (*seen).first = key.x;
+    }
+}
 
 // Append block b to the coherent list or the pixel list, growing its grid.
 fn list_block(b: u32, coherent_block: bool) {
@@ -45,24 +110,22 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         return;
     }
     let origin = block_origin(b);
-    let x0 = origin.x;
-    let y = origin.y;
-    let x1 = min(x0 + SHADE_BLOCK, frame.size.x);
-    var covered = false;
-    var one = true;         // every covered pixel shows the same triangle
-    var first = 0u;
-    for (var x = x0; x < x1; x++) {
-        let p = y * frame.size.x + x;
-        let key = vis[p];
-        if (key.y == 0u) {
-            write_background(p);
-        } else {
-            one = one && (!covered || key.x == first);
-            covered = true;
-            first = key.x;
-        }
+    let p0 = origin.y * frame.size.x + origin.x;
+    let count = min(SHADE_BLOCK, frame.size.x - origin.x);
+    var seen = Seen(false, true, 0u);
+#ifdef ALIGNED_ROWS
+    for (var k = 0u; k < SHADE_BLOCK / 2u; k++) {
+        let keys = vis[p0 / 2u + k];
+        see(&seen, keys.xy);
+        see(&seen, keys.zw);
     }
-    if (covered) {
-        list_block(b, one);
+#else
+    for (var p = p0; p < p0 + count; p++) {
+        see(&seen, vis[p]);
+    }
+#endif
+    write_background(p0, count);
+    if (seen.covered) {
+        list_block(b, seen.one);
     }
 }

@@ -1,5 +1,5 @@
-// The optional outputs (AOVs) of a pixel, written by shade and, for background pixels, by
-// background. Each is compiled in only when requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL,
+// The optional outputs (AOVs) of a covered pixel, written by shade (background writes its
+// own). Each is compiled in only when requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL,
 // OUT_IDS); the including pass declares out_linear, out_depth, out_normal and out_ids.
 
 // Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold
@@ -24,6 +24,8 @@ fn block_origin(b: u32) -> vec2u {
 const GRID_PIXELS: u32 = 0u;
 const GRID_COHERENT: u32 = 4u;
 
+// Not in background's ALIGNED_ROWS variant, which declares the outputs as vec4 arrays.
+#ifndef ALIGNED_ROWS
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
     out_linear[p] = linear;
@@ -40,11 +42,4 @@ fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
     out_ids[p] = ids;
 #endif
 }
-
-// Background pixel: the background colour, infinite depth, zero normal, ids -1.
-fn write_background(p: u32) {
-    out_color[p] = frame.background;
-    let bg = unpack4x8unorm(frame.background);
-    write_aovs(p, vec4f(srgb_to_linear(bg.rgb), bg.a), bitcast<f32>(0x7f800000u), vec3f(0.0),
-               vec2i(-1, -1));
-}
+#endif
