@@ -47,3 +47,57 @@ def test_cop_vrp_camera_equals_look_at():
     np.testing.assert_allclose(a.projection_matrix, b.projection_matrix)
     d = a.to_dict()
     np.testing.assert_allclose(np.array(d["cam_to_world_opencv"])[:3, 3], (1, 2, 5), atol=1e-12)
+
+
+def _sphere_points(centre, radius, n=4000):
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(n, 3))
+    return centre + radius * d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("size", [(400, 200), (200, 400), (300, 300)])
+def test_framing_holds_the_sphere_in_the_narrower_field_of_view(size):
+    """Camera.framing: every point of the sphere projects inside the image and between the
+    near and far planes, and the sphere nearly touches the narrower side (portrait sizes
+    included, where the horizontal field of view is the narrower)."""
+    centre, radius = np.array([1.0, -2.0, 0.5]), 0.7
+    cam = wr.Camera.framing(centre, radius, *size, fov_y=40)
+    p = _sphere_points(centre, radius)
+    clip = (cam.projection_matrix @ cam.view_matrix @ np.c_[p, np.ones(len(p))].T).T
+    ndc = clip[:, :3] / clip[:, 3:]
+    assert (np.abs(ndc[:, :2]) <= 1).all() and (ndc[:, 2] > 0).all() and (ndc[:, 2] < 1).all()
+    narrow = 0 if size[0] < size[1] else 1
+    assert np.abs(ndc[:, narrow]).max() > 0.95
+    assert np.allclose(cam.view_matrix[:3, :3] @ (centre - cam.eye), [0, 0, -np.linalg.norm(centre - cam.eye)])
+
+
+def test_framing_keeps_the_sphere_between_near_and_far_for_any_eye():
+    """With an explicit eye and target (the CLI's --eye / --target), near and far still
+    bracket the whole sphere, also from inside it and with the target away from it."""
+    centre, radius = np.zeros(3), 2.0
+    p = _sphere_points(centre, radius)
+    for eye, target in (((0, 0, 9), (5, 0, 0)), ((0, 0.5, 0.5), (0, 0, -1)), ((30, 1, 0), None)):
+        cam = wr.Camera.framing(centre, radius, 64, 48, eye=eye, target=target)
+        z = -(cam.view_matrix @ np.c_[p, np.ones(len(p))].T)[2]
+        front = z > 0
+        assert (z[front] > cam.near).all() and (z < cam.far).all()
+    with pytest.raises(ValueError, match="positive radius"):
+        wr.Camera.framing(centre, 0.0, 64, 48)
+
+
+def test_bounding_sphere_holds_every_vertex_and_touches_one():
+    scene = wr.Scene()
+    rng = np.random.default_rng(5)
+    for k in range(3):
+        pos = rng.uniform(-1, 1, (50, 3))
+        scene.add(wr.Mesh.from_arrays(pos, rng.integers(0, 50, (20, 3))),
+                  transform=wr.translate(3 * k, 0, 0) @ wr.scale(1 + k))
+    centre, radius = scene.bounding_sphere()
+    lo, hi = scene.bounds()
+    assert np.allclose(centre, (lo + hi) / 2)
+    world = np.concatenate([n.mesh.positions @ n.world_transform()[:3, :3].T + n.world_transform()[:3, 3]
+                            for n in scene.nodes])
+    dist = np.linalg.norm(world - centre, axis=1)
+    assert dist.max() == pytest.approx(radius) and (dist <= radius * (1 + 1e-9)).all()
+    with pytest.raises(ValueError, match="no mesh"):
+        wr.Scene().bounding_sphere()

@@ -1,7 +1,8 @@
 """Cluster culling: clusters of 64 consecutive triangles whose normal cone and bounding sphere
-say that every triangle faces away from the camera are never set up. It must drop clusters
-and change no pixel; clusters it cannot reason about (mirrored, non-uniformly scaled or
-double-sided nodes, tessellated meshes, clusters spanning two nodes) are always kept."""
+say that every triangle faces away from the camera, or whose sphere lies outside the view,
+are never set up. It must drop clusters and change no pixel; the back-face test keeps the
+clusters it cannot reason about (mirrored, non-uniformly scaled or double-sided nodes), and
+both tests keep clusters without bounds (tessellated meshes, clusters spanning two nodes)."""
 
 from __future__ import annotations
 

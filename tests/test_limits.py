@@ -8,11 +8,13 @@ import numpy as np
 from conftest import ndc_camera, soup_scene
 
 import wgraster as wr
+from wgraster.packing import CHUNK_STRIDE
+from wgraster.plan import Dispatch
 
 W, H = 1920, 1080
 
 
-def test_ten_million_triangles_at_1080p(renderer):
+def test_ten_million_triangles_at_1080p(renderer, monkeypatch):
     nx, ny = 2500, 2000                      # 2 * nx * ny = 10,000,000 triangles
     x0, x1, y0, y1 = 20.3, 1900.7, 10.6, 1070.2   # screen rectangle, edges off pixel centres
     xs = np.linspace(x0, x1, nx + 1)
@@ -26,8 +28,24 @@ def test_ten_million_triangles_at_1080p(renderer):
     scene = wr.Scene()
     scene.add(wr.Mesh.from_arrays(pos, faces, normals=np.tile([0.0, 0.0, 1.0], (len(pos), 1))),
               material=wr.Material(double_sided=True))
+    plans = []                                # the steps of every frame submitted (retries too)
+    execute = renderer._execute
+
+    def recording_execute(steps, *args):
+        plans.append(steps)
+        return execute(steps, *args)
+
+    monkeypatch.setattr(renderer, "_execute", recording_execute)
     ids = renderer.render(scene, ndc_camera(W, H), outputs=("triangle_id",)).triangle_id
-    assert renderer.chunk_triangles < len(faces)     # really several setup chunks
+    # the frame that was kept ran one main-view setup pass per chunk (per phase without 64-bit
+    # atomics), each bound to its own chunk uniform
+    setups = [s for s in plans[-1] if isinstance(s, Dispatch) and s.name == "setup" and s.label == "setup"]
+    chunk_offsets = sorted({b.offset for s in setups for b in s.groups[0] if b.buffer == "chunk"})
+    chunks = len(chunk_offsets)
+    assert chunk_offsets == [i * CHUNK_STRIDE for i in range(chunks)]
+    assert len(setups) == chunks * (1 if renderer.info.vis64 else 2)
+    assert chunks == -(-len(faces) // renderer.chunk_triangles)   # the chunks cover every triangle
+    assert chunks == 3                                            # as README says
     px, py = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
     inside = (px > x0 + 0.01) & (px < x1 - 0.01) & (py > y0 + 0.01) & (py < y1 - 0.01)
     outside = (px < x0 - 0.01) | (px > x1 + 0.01) | (py < y0 - 0.01) | (py > y1 + 0.01)

@@ -14,12 +14,9 @@ WARMUP = 10              # frames before the RSS reference (allocator and driver
 
 
 def test_repeated_renders_do_not_grow_memory() -> None:
-    try:
-        renderer = wg.Renderer()
-    except wg.NoAdapterError as exc:
-        pytest.skip(str(exc))
     if rss_bytes() is None:
         pytest.skip("no /proc/self/status on this platform")
+    renderer = wg.Renderer()  # without an adapter NoAdapterError fails the test: no skip
     scene = wg.Scene()
     scene.add(wg.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3)))
     scene.add(wg.DirectionalLight(direction=(-0.4, -0.7, -0.6)))

@@ -13,10 +13,28 @@ from reference import rasterize
 import wgraster as wr
 
 
-def test_a_real_vulkan_adapter_is_used(renderer):
-    """Fails loudly (instead of skipping) when the Vulkan driver is missing."""
-    assert renderer.info.backend == "Vulkan"
-    assert renderer.info.name  # e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)' on CI
+def test_a_real_vulkan_adapter_is_used(renderer, renderer32):
+    """Fails loudly (instead of skipping) when the Vulkan driver is missing. The device
+    reports what it is, and was opened with the features and limits the passes rely on."""
+    info = renderer.info
+    assert info.name.strip() and info.name != "?"  # e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)' on CI
+    assert info.adapter_type in ("CPU", "DiscreteGPU", "IntegratedGPU", "VirtualGPU")
+    if info.adapter_type == "CPU":
+        assert "llvmpipe" in info.name.lower()  # the CPU adapter is Mesa's lavapipe
+    granted = renderer.device.features
+    assert "shader-int64" in granted  # integer edge functions
+    # 64-bit atomicMax visibility exactly when the adapter offers it (the default), and the
+    # device really has the feature the VIS64 shaders need
+    assert info.vis64 == ("shader-int64-atomic-min-max" in info.features)
+    assert info.vis64 == ("shader-int64-atomic-min-max" in granted)
+    assert info.visibility_path.startswith("64-bit" if info.vis64 else "two-phase")
+    assert info.timestamps == ("timestamp-query" in info.features) == ("timestamp-query" in granted)
+    # the renderer sizes its buffers by the adapter's whole storage-binding limit
+    binding = renderer.device.limits["max-storage-buffer-binding-size"]
+    assert binding == renderer.device.adapter.limits["max-storage-buffer-binding-size"] == renderer.max_binding
+    # the forced 32-bit path opens its device without 64-bit atomics
+    assert not renderer32.info.vis64 and "shader-int64-atomic-min-max" not in renderer32.device.features
+    assert renderer32.info.visibility_path.startswith("two-phase")
 
 
 def grid_mesh(n: int, size: float, y: float) -> wr.Mesh:

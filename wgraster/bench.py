@@ -1,4 +1,4 @@
-"""Benchmark (issue 5): wgraster's compute pipeline against a plain wgpu render pipeline.
+"""Benchmark: wgraster's compute pipeline against a plain wgpu render pipeline.
 
 Both draw the same scene on the same device in the same run: the render pipeline is a vertex
 + fragment shader with a hardware depth test (depth32float) and the Phong model of
@@ -26,7 +26,8 @@ import wgpu
 
 from . import packing as pk
 from .camera import Camera
-from .renderer import Renderer
+from .cli import parse_size
+from .renderer import HOST_TIMINGS, Renderer
 from .scene import AmbientLight, DirectionalLight, Material, Mesh, Scene
 from .shaders import preprocess_source
 from .transforms import translate
@@ -38,7 +39,6 @@ QUICK_SCENES = ["ico2", "ico4", "overdraw"]
 SWEEP_SUBDIVISIONS = (2, 4, 5, 6, 7, 8)
 SWEEP_SIZES: list[Size] = [(256, 256), (512, 512), (1024, 1024), (1920, 1080)]
 FOV_Y = 45.0
-HOST_TIMINGS = ("gpu_wait+readback", "total")  # Frame.timings entries measured on the host
 LEGEND = ("ratio = wgraster / render pipeline; Mtri/s and Mpix/s are wgraster's; mask diff = pixels "
           "covered by exactly one renderer; colour diff = mean |RGB difference| (0..255) where both "
           "cover.")
@@ -107,21 +107,10 @@ SCENES: dict[str, Callable[[], Scene]] = {
 
 
 def framing_camera(scene: Scene, width: int, height: int) -> Camera:
-    """A perspective camera (45 degrees vertical) whose view just holds the sphere around the
-    scene's bounding-box centre through its farthest vertex, looking at it from the front, a
-    little from the right and above."""
-    lo, hi = scene.bounds()
-    centre = (lo + hi) / 2
-    radius = 0.0
-    for n in scene.nodes:
-        if n.mesh is not None:
-            m = n.world_transform()
-            p = n.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
-            radius = max(radius, float(np.linalg.norm(p - centre, axis=1).max()))
-    dist = radius / np.sin(np.radians(FOV_Y) / 2)
-    direction = np.array([0.35, 0.45, 1.0]) / np.linalg.norm([0.35, 0.45, 1.0])
-    return Camera.look_at(centre + dist * direction, centre, (0, 1, 0), FOV_Y, width, height,
-                          near=(dist - radius) * 0.5, far=(dist + radius) * 2)
+    """The benchmark's camera: 45 degrees vertical, holding the scene's bounding sphere,
+    seen from the front, a little from the right and above."""
+    centre, radius = scene.bounding_sphere()
+    return Camera.framing(centre, radius, width, height, fov_y=FOV_Y)
 
 
 def num_triangles(scene: Scene) -> int:
@@ -408,8 +397,7 @@ def shadow_scene(shadows: bool) -> Scene:
     """Three icospheres (subdivision 5) on a floor under a directional and a spot light, with
     or without (default, 1024^2) shadow maps on both."""
     from .demo import floor_mesh
-    from .scene import Material, Shadow, SpotLight
-    from .transforms import translate
+    from .scene import Shadow, SpotLight
 
     scene = Scene()
     sphere = _icosphere(5)
@@ -572,18 +560,10 @@ def cold_start(runs: int = 3) -> str:
 # -- command line ------------------------------------------------------------------------------
 
 
-def _parse_size(text: str) -> Size:
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"size must look like 512x512, got {text!r}") from None
-    return w, h
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``wgraster bench`` arguments."""
     p = argparse.ArgumentParser(prog="wgraster bench", description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", nargs="+", type=_parse_size, metavar="WxH",
+    p.add_argument("--sizes", nargs="+", type=parse_size, metavar="WxH",
                    help="image sizes (default 512x512 1920x1080)")
     p.add_argument("--scenes", nargs="+", choices=list(SCENES), metavar="NAME",
                    help=f"subset of scenes: {', '.join(SCENES)} (default all)")
@@ -593,8 +573,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"CI smoke: scenes {' '.join(QUICK_SCENES)} at 256x256, 2 frames, 1 warm-up")
     p.add_argument("--no-table", action="store_true", help="skip the main scene table")
     p.add_argument("--sweep", action="store_true",
-                   help="sweep icosphere subdivisions (2..8; 2..5 with --quick) and resolutions "
-                   "(--sizes, else 256x256 to 1920x1080); PNG plot if matplotlib is installed")
+                   help=f"sweep icosphere subdivisions ({', '.join(map(str, SWEEP_SUBDIVISIONS))}; the "
+                   "first three with --quick) and resolutions (--sizes, else 256x256 to 1920x1080); "
+                   "PNG plot if matplotlib is installed")
     p.add_argument("--plot", default="bench_sweep.png", help="where --sweep writes its plot")
     p.add_argument("--cold-start", action="store_true",
                    help="time `python -m wgraster render` from process start to image written")

@@ -119,6 +119,32 @@ class Camera:
                    w, h, near, far)
 
     @classmethod
+    def framing(cls, centre: ArrayLike, radius: float, width: int = 640, height: int = 480, *,
+                fov_y: float = 45.0, direction: ArrayLike = (0.35, 0.45, 1.0),
+                up: ArrayLike = (0, 1, 0), margin: float = 1.0, eye: ArrayLike | None = None,
+                target: ArrayLike | None = None) -> Camera:
+        """Perspective camera that shows the sphere (``centre``, ``radius``), for example
+        ``Scene.bounding_sphere()``: it looks at ``target`` (default the centre) from ``eye``
+        (default: from the target along ``direction``, at ``margin`` times the distance
+        where the sphere just fits the narrower of the vertical and horizontal fields of
+        view); the near and far planes bracket the sphere."""
+        c = _vec3(centre, "centre")
+        r = float(radius)
+        if not (np.isfinite(r) and r > 0 and margin > 0):
+            raise ValueError(f"framing needs a positive radius and margin, got {radius!r}, {margin!r}")
+        w, h = check_size(width, height)
+        t = c if target is None else _vec3(target, "target")
+        if eye is None:
+            half = min(np.radians(fov_y) / 2, np.arctan(np.tan(np.radians(fov_y) / 2) * w / h))
+            d = _vec3(direction, "direction")
+            if np.linalg.norm(d) == 0:
+                raise ValueError("direction must not be zero")
+            eye = t + d / np.linalg.norm(d) * margin * r / np.sin(half)
+        dist = float(np.linalg.norm(_vec3(eye, "eye") - c))
+        near = max(dist - r, 1e-3 * max(dist, r)) * 0.5
+        return cls.look_at(eye, t, up, fov_y, w, h, near=near, far=(dist + r) * 2)
+
+    @classmethod
     def orthographic_look_at(cls, eye: ArrayLike, target: ArrayLike = (0, 0, 0),
                              up: ArrayLike = (0, 1, 0), height_extent: float = 2.0,
                              width: int = 640, height: int = 480, near: float = 0.1,

@@ -6,7 +6,6 @@ import argparse
 import os
 import sys
 
-import numpy as np
 import wgpu
 
 from .camera import Camera
@@ -25,6 +24,17 @@ from .scene import (
 )
 from .texture import Texture
 
+# Defaults of `render` flags that are None when not given (so that a flag with no effect
+# can be told apart and refused).
+DEFAULTS = {"up": (0.0, 1.0, 0.0), "fov": 45.0, "pcf": 3, "color": (0.8, 0.8, 0.8),
+            "bump_strength": 0.05, "relief_scale": 0.05, "displace_scale": 0.05, "tessellation": 16}
+
+
+def _default(name: str) -> str:
+    v = DEFAULTS[name]
+    return ",".join(f"{x:g}" for x in v) if isinstance(v, tuple) else f"{v:g}"
+
+
 OUTPUT_CHOICES = {"color": ("color",), "depth": ("depth",), "normal": ("normal",),
                   "ids": ("triangle_id", "instance_id"), "linear": ("color_linear",)}
 
@@ -39,7 +49,8 @@ def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
     return v
 
 
-def _size(text: str) -> tuple[int, int]:
+def parse_size(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT`` (an argparse type; ``wgraster bench`` uses it too)."""
     try:
         w, h = (int(t) for t in text.lower().split("x"))
     except ValueError:
@@ -91,29 +102,33 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render a mesh file, or the built-in demo scene")
     r.add_argument("mesh", nargs="?", help="OBJ / PLY / STL / GLB file; omit for the demo scene")
     r.add_argument("-o", "--output", default="wgraster.png", help="colour image path (PNG)")
-    r.add_argument("--size", type=_size, default=None, help="WIDTHxHEIGHT (demo: 800x480, else 640x480)")
+    r.add_argument("--size", type=parse_size, default=None, help="WIDTHxHEIGHT (demo: 800x480, else 640x480)")
     r.add_argument("--eye", type=lambda s: _floats(s, 3, "eye"))
     r.add_argument("--target", type=lambda s: _floats(s, 3, "target"))
-    r.add_argument("--up", type=lambda s: _floats(s, 3, "up"), default=(0.0, 1.0, 0.0))
-    r.add_argument("--fov", type=float, default=45.0, help="vertical field of view, degrees")
+    r.add_argument("--up", type=lambda s: _floats(s, 3, "up"), help=f"camera up vector (default {_default('up')})")
+    r.add_argument("--fov", type=float, help=f"vertical field of view, degrees (default {_default('fov')})")
     r.add_argument("--light", type=parse_light, action="append", default=[],
                    help="dir:DX,DY,DZ[:I] | point:X,Y,Z[:I] | spot:X,Y,Z:DX,DY,DZ[:I] | "
                         "area:X,Y,Z:DX,DY,DZ:SIZE[:I] | ambient:I (repeatable; replaces the default lights)")
     r.add_argument("--shadows", nargs="?", const=1024, type=int, metavar="RES",
                    help="shadow maps for every light (RES texels per side, default 1024)")
-    r.add_argument("--pcf", type=int, default=3, help="shadow filter width in texels (1 = hard)")
+    r.add_argument("--pcf", type=int, help=f"shadow filter width in texels (1 = hard; default {_default('pcf')})")
     r.add_argument("--shading", choices=SHADING_MODES, help="shading mode of the mesh (or all demo objects)")
-    r.add_argument("--color", type=lambda s: _floats(s, 3, "color"), default=(0.8, 0.8, 0.8),
-                   help="linear RGB base colour of the mesh")
+    r.add_argument("--color", type=lambda s: _floats(s, 3, "color"),
+                   help=f"linear RGB base colour of the mesh (default {_default('color')})")
     r.add_argument("--texture", help="diffuse colour texture of the mesh (sRGB image; needs uvs)")
     r.add_argument("--bump", help="bump map (height image, linear) of the mesh")
-    r.add_argument("--bump-strength", type=float, default=0.05, help="world height of bump value 1")
+    r.add_argument("--bump-strength", type=float,
+                   help=f"world height of bump value 1 (default {_default('bump_strength')})")
     r.add_argument("--normal-map", help="tangent-space normal map (linear image) of the mesh")
     r.add_argument("--relief", help="height image ray-marched as relief (displacement) mapping")
-    r.add_argument("--relief-scale", type=float, default=0.05, help="world depth of relief value 0")
+    r.add_argument("--relief-scale", type=float,
+                   help=f"world depth of relief value 0 (default {_default('relief_scale')})")
     r.add_argument("--displace", help="height image for geometric displacement (tessellated) of the mesh")
-    r.add_argument("--displace-scale", type=float, default=0.05, help="model units of displacement value 1")
-    r.add_argument("--tessellation", type=int, default=16, help="segments per edge for --displace")
+    r.add_argument("--displace-scale", type=float,
+                   help=f"model units of displacement value 1 (default {_default('displace_scale')})")
+    r.add_argument("--tessellation", type=int,
+                   help=f"segments per edge for --displace (default {_default('tessellation')})")
     r.add_argument("--outputs", type=_outputs, default=("color",),
                    help="comma list of color,depth,normal,ids,linear; extras go to OUTPUT_outputs/")
     r.add_argument("--background", type=lambda s: _floats(s, 4, "background"), default=None,
@@ -122,12 +137,37 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--profile", action="store_true",
                    help="print per-pass timings of a second, warm frame")
     sub.add_parser("info", help="show the Vulkan adapter and the visibility-buffer path")
-    b = sub.add_parser("bench", help="benchmark against lavapipe's own raster pipeline", add_help=False)
-    b.add_argument("args", nargs=argparse.REMAINDER)
+    # `wgraster bench ...` goes to bench.main before this parser (listed here for --help)
+    sub.add_parser("bench", help="benchmark against lavapipe's own raster pipeline")
     return p
 
 
+# Flags of a mesh file's material, and the flags that only matter alongside another one.
+MESH_FLAGS = ("color", "texture", "bump", "bump_strength", "normal_map", "relief", "relief_scale",
+              "displace", "displace_scale", "tessellation")
+NEEDS = {"bump_strength": "bump", "relief_scale": "relief", "displace_scale": "displace",
+         "tessellation": "displace", "pcf": "shadows"}
+
+
+def ignored_flags(args: argparse.Namespace) -> list[str]:
+    """Why each flag given on this command line would have no effect (none: all count)."""
+    def flag(name: str) -> str:
+        return "--" + name.replace("_", "-")
+
+    def given(name: str) -> bool:
+        return getattr(args, name) is not None
+
+    why = [f"{flag(n)} needs {flag(d)}" for n, d in NEEDS.items() if given(n) and not given(d)]
+    if not args.mesh:
+        why = [f"{flag(n)} applies to a mesh file only" for n in MESH_FLAGS if given(n)] + why
+        if not (args.eye or args.target):
+            why += [f"{flag(n)} needs --eye or --target with the demo scene" for n in ("up", "fov") if given(n)]
+    return list(dict.fromkeys(why))
+
+
 def _mesh_scene(args) -> tuple[Scene, Camera]:
+    if args.relief and args.displace:
+        raise ValueError("use either --relief or --displace")
     mesh = Mesh.load(args.mesh)
     scene = Scene(background=args.background or (0, 0, 0, 0))
     maps = {"texture": Texture(args.texture) if args.texture else None,
@@ -135,8 +175,6 @@ def _mesh_scene(args) -> tuple[Scene, Camera]:
             "normal_map": Texture(args.normal_map, srgb=False) if args.normal_map else None,
             "displacement_map": Texture(args.relief or args.displace, srgb=False)
             if (args.relief or args.displace) else None}
-    if args.relief and args.displace:
-        raise ValueError("use either --relief or --displace")
     if any(maps.values()) and mesh.uvs is None:
         raise ValueError(f"{args.mesh} has no texture coordinates, so maps cannot be applied")
     scene.add(mesh, material=Material(color=args.color, shading=args.shading or "phong",
@@ -144,17 +182,10 @@ def _mesh_scene(args) -> tuple[Scene, Camera]:
                                       displacement_scale=args.displace_scale if args.displace else args.relief_scale,
                                       displacement_mode="geometry" if args.displace else "relief",
                                       tessellation=args.tessellation, **maps))
-    lo, hi = scene.bounds()
-    centre = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+    centre, radius = scene.bounding_sphere()
     w, h = args.size or (640, 480)
-    target = args.target or tuple(centre)
-    distance = radius / np.sin(np.radians(args.fov) / 2) * 1.1
-    direction = np.array([0.35, 0.35, 1.0]) / np.linalg.norm([0.35, 0.35, 1.0])
-    eye = args.eye or tuple(np.asarray(target) + direction * distance)
-    d = float(np.linalg.norm(np.subtract(eye, target)))
-    cam = Camera.look_at(eye, target, args.up, args.fov, w, h, near=max(d - 2 * radius, d * 1e-3),
-                         far=d + 2 * radius)
+    cam = Camera.framing(centre, radius, w, h, fov_y=args.fov, direction=(0.35, 0.35, 1.0),
+                         up=args.up, margin=1.1, eye=args.eye, target=args.target)
     if not args.light:
         scene.add(DirectionalLight(direction=(-0.5, -1.0, -0.7)))
         scene.add(AmbientLight(intensity=0.2))
@@ -165,6 +196,12 @@ def cmd_render(args) -> int:
     from .demo import demo_scene
     from .renderer import Renderer
 
+    ignored = ignored_flags(args)
+    if ignored:
+        raise ValueError("; ".join(ignored))
+    for name, value in DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
     if args.mesh:
         scene, cam = _mesh_scene(args)
     else:
@@ -218,12 +255,12 @@ def cmd_info() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["bench"]:
-        from .bench import main as bench_main
-
-        return bench_main(argv[1:])
-    args = build_parser().parse_args(argv)
     try:
+        if argv[:1] == ["bench"]:
+            from .bench import main as bench_main
+
+            return bench_main(argv[1:])
+        args = build_parser().parse_args(argv)
         if args.command == "render":
             return cmd_render(args)
         return cmd_info()

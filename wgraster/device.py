@@ -14,7 +14,8 @@ INSTALL_HINT = (
 )
 
 REQUIRED_FEATURES = ("shader-int64",)
-OPTIONAL_FEATURES = ("shader-int64-atomic-min-max", "timestamp-query")
+INT64_ATOMICS = "shader-int64-atomic-min-max"   # optional: the 64-bit visibility path
+TIMESTAMPS = "timestamp-query"                  # optional: per-pass GPU times
 
 
 class NoAdapterError(RuntimeError):
@@ -85,17 +86,17 @@ def open_device(
     ``vis64=None`` uses 64-bit atomics when the adapter has them; ``False`` forces the
     32-bit two-phase path (tests compare the two).
     """
-    has64 = "shader-int64-atomic-min-max" in adapter.features
+    has64 = INT64_ATOMICS in adapter.features
     if vis64 is None:
         vis64 = has64
     elif vis64 and not has64:
-        raise NoAdapterError("this adapter has no shader-int64-atomic-min-max feature")
+        raise NoAdapterError(f"this adapter has no {INT64_ATOMICS} feature")
     features = list(REQUIRED_FEATURES)
     if vis64:
-        features.append("shader-int64-atomic-min-max")
-    timestamps = "timestamp-query" in adapter.features
+        features.append(INT64_ATOMICS)
+    timestamps = TIMESTAMPS in adapter.features
     if timestamps:
-        features.append("timestamp-query")
+        features.append(TIMESTAMPS)
     lim = adapter.limits
     limits = {
         "max-storage-buffer-binding-size": lim["max-storage-buffer-binding-size"],

@@ -47,10 +47,10 @@ class Frame:
         iio.imwrite(path, self.color)
 
     def save_outputs(self, directory: str | os.PathLike) -> list[str]:
-        """Write every output present: ``color.png``, ``depth.npy`` and ``depth_mm.png``
-        (uint16 millimetres, 0 = background or beyond 65.535 m), ``normal.npy`` and
-        ``normal.png`` ((n + 1) / 2), ``triangle_id.npy``, ``instance_id.npy``,
-        ``camera.json`` and ``meta.json``. Returns the paths written."""
+        """Write every output present: ``color.png``, ``color_linear.npy``, ``depth.npy``
+        and ``depth_mm.png`` (uint16 millimetres, 0 = background or beyond 65.535 m),
+        ``normal.npy`` and ``normal.png`` ((n + 1) / 2), ``triangle_id.npy``,
+        ``instance_id.npy``, ``camera.json`` and ``meta.json``. Returns the paths written."""
         import imageio.v3 as iio
 
         os.makedirs(directory, exist_ok=True)

@@ -19,7 +19,7 @@ SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 STATUS_WORDS = 8
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
-STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 5, 6, 7
+STATUS_TILES, STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 4, 5, 6, 7
 TILE = 16              # must match TILE in types.wgsl
 GUARD_PX = 16384.0     # guard band half-extent in pixels around the image centre
 

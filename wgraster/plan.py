@@ -7,9 +7,9 @@ file top to bottom is reading the pipeline:
     [light_vertices] -> raster -> background (writes the background, lists the row blocks
     with geometry) -> shade (those blocks only: a thread per block where the block shows one
     triangle, else a thread per pixel)
-    where raster = per chunk of triangles: [clear bins, cull_clusters (back-facing clusters
-    of 64 triangles are not listed), setup (+ small-triangle raster),
-    clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
+    where raster = per chunk of triangles: [clear bins, cull_clusters (clusters of 64
+    triangles that face away or lie outside the view are not listed), setup (+ small-triangle
+    raster), clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
     of the large triangles), bin_scan, bin_scatter, raster_tile]
 
 Without 64-bit atomics the chunk loop runs twice (PHASE_DEPTH, then PHASE_ID).
@@ -25,8 +25,8 @@ from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
 
-WG_LINEAR = 64          # workgroup size of the 1-D passes (transform, setup, clip, bin_count,
-                        # bin_scatter, background)
+WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transform, cull_clusters,
+                        # clip, bin_count, bin_scatter, light_vertices, background)
 SHADE_BLOCK = 8         # pixels per row block of shade (SHADE_BLOCK in shared/outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT = 0, 4   # shade's two grids in the shade_grid buffer (outputs.wgsl)
 MAX_GROUPS = 65535
@@ -81,9 +81,9 @@ class Dispatch:
 Step = Clear | Copy | Dispatch
 
 
-def linear_grid(n: int, wg: int = WG_LINEAR) -> tuple[int, int, int]:
-    """Workgroups for n invocations, folded into rows of at most 65,535."""
-    groups = -(-n // wg)
+def linear_grid(n: int) -> tuple[int, int, int]:
+    """Workgroups of WG_LINEAR for n invocations, folded into rows of at most 65,535."""
+    groups = -(-n // WG_LINEAR)
     if groups <= MAX_GROUPS:
         return (groups, 1, 1)
     return (MAX_GROUPS, -(-groups // MAX_GROUPS), 1)
@@ -174,7 +174,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
     ``generated``: vertices the tessellate pass computes (geometric displacement) first.
     ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
-    ``cluster_culling``: back-facing clusters of triangles are not set up."""
+    ``cluster_culling``: clusters of triangles that face away from the camera or lie outside
+    the view are not set up."""
     binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
     culling = frozenset() if cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
     lighting = features | ({"SHADOWS"} if shadows else set())

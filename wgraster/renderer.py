@@ -23,6 +23,14 @@ from .tessellation import tessellate
 OUTPUTS = ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id")
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
 # output name -> (buffer, bytes per pixel)
+# Frame.timings entries measured on the host rather than passes: the wait for the GPU and the
+# readback (PROFILED_WAIT with profile=True, when every pass was already waited for on its
+# own) and the whole render() call.
+WAIT = "gpu+readback"
+PROFILED_WAIT = "wait+readback"
+TOTAL = "total"
+HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
+
 _OUT_BUFFERS = {
     "color": ("out_color", 4), "color_linear": ("out_linear", 16), "depth": ("out_depth", 4),
     "normal": ("out_normal", 12), "triangle_id": ("out_ids", 8), "instance_id": ("out_ids", 8),
@@ -40,11 +48,14 @@ class Renderer:
     ``vis64``: force (True) or forbid (False) the 64-bit-atomic visibility buffer.
     ``small_dim``: triangles whose pixel bounding box is at most this many pixels wide and tall
     are rasterized one per thread; larger ones go through the tiles.
+    ``chunk_triangles``: triangles per setup chunk (at most ``MAX_CHUNK``; halved by itself
+    when a chunk's records or tile lists would pass the storage-binding limit).
     ``occlusion_culling``: leave large triangles that lie behind a tile's nearest covering
     triangle out of that tile's list (same pixels; the attribute can be changed between
     renders, for A/B timing).
-    ``cluster_culling``: never set up clusters of 64 consecutive triangles that all face away
-    from the camera (back-face culled materials only; same pixels; also an attribute).
+    ``cluster_culling``: never set up clusters of 64 consecutive triangles that lie outside
+    the view, or that all face away from the camera (back-face culled materials only); same
+    pixels; also an attribute.
     """
 
     def __init__(self, device: str | None = None, *, vis64: bool | None = None,
@@ -390,7 +401,7 @@ class Renderer:
         data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
                 for name, off in zip(reads, offsets, strict=True)}
         staging.unmap()
-        timings["wait+readback" if profile else "gpu+readback"] = (time.perf_counter() - t0) * 1e3
+        timings[PROFILED_WAIT if profile else WAIT] = (time.perf_counter() - t0) * 1e3
         if use_ts:
             ts = data.pop("timestamps").view(np.uint64)[: 2 * k].astype(np.int64)
             for step, (a, b) in zip(dispatches, ts.reshape(-1, 2), strict=True):
@@ -447,7 +458,7 @@ class Renderer:
                 break
             self._grow(int(status[pk.STATUS_RECORDS_MAX]), int(status[pk.STATUS_LIST_MAX]),
                        int(status[pk.STATUS_CLIP_MAX]))
-        timings["total"] = (time.perf_counter() - t_start) * 1e3
+        timings[TOTAL] = (time.perf_counter() - t_start) * 1e3
         return self._frame(camera, outputs, data, timings)
 
     def _grow(self, records: int, entries: int, clipped: int) -> None:

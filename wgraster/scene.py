@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .tessellation import MAX_LEVEL
 from .texture import Texture
 
 _versions = itertools.count(1)
@@ -185,8 +186,8 @@ class Material:
             raise ValueError("bump_strength must be finite and displacement_scale finite and >= 0")
         if self.displacement_mode not in ("relief", "geometry"):
             raise ValueError("displacement_mode must be 'relief' or 'geometry'")
-        if not 1 <= self.tessellation <= 64:
-            raise ValueError("tessellation (segments per edge) must be in 1..64")
+        if not 1 <= self.tessellation <= MAX_LEVEL:
+            raise ValueError(f"tessellation (segments per edge) must be in 1..{MAX_LEVEL}")
         if not (1 <= self.relief_linear_steps <= 256 and 0 <= self.relief_binary_steps <= 32
                 and 0 <= self.relief_shadow_steps <= 256):
             raise ValueError("relief steps out of range (linear 1..256, binary 0..32, shadow 0..256)")
@@ -428,6 +429,22 @@ class Scene:
         return self.add(Node(None, transform=np.eye(4) if transform is None else transform,
                              parent=parent, name=name))
 
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """A sphere around all meshes: the centre of ``bounds()`` and the distance from it to
+        the farthest vertex (plus the largest geometric displacement). For framing a camera
+        (``Camera.framing``); not cached, it visits every vertex."""
+        lo, hi = self.bounds()
+        if not np.all(np.isfinite(lo)):
+            raise ValueError("the scene has no mesh to frame")
+        centre = (lo + hi) / 2
+        radius = 0.0
+        for node in self.nodes:
+            if node.mesh is not None:
+                m = node.world_transform()
+                p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+                radius = max(radius, float(np.linalg.norm(p - centre, axis=1).max()) + self._pad(node, m))
+        return centre, max(radius, 1e-6)
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds of all meshes (grown by the largest displacement of
         geometrically displaced ones)."""
@@ -442,8 +459,13 @@ class Scene:
                 p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
                 cached = (key, p.min(0), p.max(0))
                 self._vertex_bounds[id(node)] = cached
-            pad = 0.0
-            if node.material.displacement_mode == "geometry" and node.material.displacement_map is not None:
-                pad = node.material.displacement_scale * float(np.linalg.norm(m[:3, :3], 2))
+            pad = self._pad(node, m)
             lo, hi = np.minimum(lo, cached[1] - pad), np.maximum(hi, cached[2] + pad)
         return lo, hi
+
+    @staticmethod
+    def _pad(node: Node, m: np.ndarray) -> float:
+        """How far geometric displacement can move node's vertices (world units)."""
+        if node.material.displacement_mode == "geometry" and node.material.displacement_map is not None:
+            return node.material.displacement_scale * float(np.linalg.norm(m[:3, :3], 2))
+        return 0.0

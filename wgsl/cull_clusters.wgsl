@@ -12,8 +12,9 @@
 // Reads: frame, chunk, clusters, faces, vert_instance, instances, view_planes (the view
 //        volume's six world-space planes, computed on the host, and whether the camera's
 //        matrices see triangles the way back_facing assumes: packing.cone_culling_applies).
-// Writes: cluster_list (1 + cluster index; cleared to 0 beforehand), dispatch (setup's grid
-//         at 0..2, the list's length at 3).
+// Writes: cluster_list (1 + cluster index; cleared to 0 beforehand), dispatch (the
+//         cluster_grid buffer, named for grow_grid: setup's grid at 0..2, the list's length
+//         at 3).
 #import types
 #import dispatch
 #import grids

@@ -3,7 +3,7 @@
 // colour of the back side (normal flipped), which shade uses on visible back faces.
 // Shadows are looked up at the vertices too (lighting at vertices includes vis(i)).
 // Reads: frame, vert_instance, instances, materials, lights, world_pos, world_normal,
-//        shadow_views, shadow_maps.
+//        shadow_views, shadow_maps, textures and texels (relief self-shadowing, DETAIL).
 // Writes: vertex_color[2v] (front), vertex_color[2v + 1] (back), linear rgb.
 #import types
 #import dispatch

@@ -8,7 +8,8 @@
 // vertices produce bit-identical points and the displaced surface stays watertight (faces
 // split at uv seams or hard edges do not share them, and can open there). Runs before
 // transform, in model space.
-// Reads: tess_rows, tess_source, vert_instance, instances, materials, textures, texels.
+// Reads: params (the tess_params buffer: generated vertex count and first index), tess_rows,
+//        tess_source, vert_instance, instances, materials, textures, texels.
 // Writes: positions, normals, uvs (the generated range, from first_generated on).
 #import types
 #import dispatch
@@ -68,13 +69,16 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let level = row.w >> 20u;
     let fl = f32(level);
     let w = vec3f(f32(level - i - j), f32(i), f32(j)) / fl;
+    let a = tess_source[row.x];
+    let b = tess_source[row.y];
+    let c = tess_source[row.z];
     var v: TessVertex;
     if (i == 0u && j == 0u) {
-        v = tess_source[row.x];
+        v = a;
     } else if (i == level) {
-        v = tess_source[row.y];
+        v = b;
     } else if (j == level) {
-        v = tess_source[row.z];
+        v = c;
     } else if (j == 0u) {
         v = edge_point(row.x, row.y, i, level);
     } else if (i == 0u) {
@@ -82,17 +86,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     } else if (i + j == level) {
         v = edge_point(row.y, row.z, j, level);
     } else {
-        let a = tess_source[row.x];
-        let b = tess_source[row.y];
-        let c = tess_source[row.z];
         v = TessVertex(a.p * w.x + b.p * w.y + c.p * w.z, a.n * w.x + b.n * w.y + c.n * w.z);
     }
     let out = params.first_generated + k;
     let m = materials[instances[vert_instance[out]].material];
     let uv = vec2f(v.p.w, v.n.w);
-    let a = tess_source[row.x];
-    let b = tess_source[row.y];
-    let c = tess_source[row.z];
     // the face normal where the vertex normals cancel out
     let face = normalize(cross(b.p.xyz - a.p.xyz, c.p.xyz - a.p.xyz));
     let n = select(face, normalize(v.n.xyz), dot(v.n.xyz, v.n.xyz) > 1e-20);

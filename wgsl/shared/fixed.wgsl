@@ -1,6 +1,9 @@
-// Fixed-point rules shared by setup and raster_tile (and mirrored by tests/reference.py):
-// vertices snapped to 1/256 pixel, pixel centres at (x + 0.5, y + 0.5), integer edge
-// functions in 64 bits, top-left fill rule.
+// Fixed-point rules shared by the passes that snap or rasterize triangles (setup, clip,
+// bin_count, bin_scatter, raster_tile) and mirrored by tests/reference.py: vertices snapped
+// to 1/256 pixel, pixel centres at (x + 0.5, y + 0.5), integer edge functions in 64 bits
+// (edge) or, for narrow triangles whose values fit, in 32 bits (edge32), top-left fill rule;
+// and the depth keys of the visibility buffer and shadow maps (which the shadow lookups of
+// shade and light_vertices compare against).
 
 const SUBPIXEL: f32 = 256.0;
 
