@@ -24,24 +24,44 @@ fn triangle_input(t: u32) -> TriangleInput {
     return TriangleInput(f, cull_back, instances[inst].mirrored != 0u);
 }
 
-// One thread walks the pixel bbox of a small (narrow) triangle with 32-bit edge functions.
+// One thread walks the pixel bbox of a small (narrow) triangle with 32-bit edge functions,
+// in chunks of up to 32 pixels (whole rows of a power-of-two width, or 32-pixel pieces of a
+// wider row): first the chunk's covered pixels as the bits of a mask (arithmetic only),
+// then one visibility write per set bit. A SIMD backend runs a loop as often as its busiest
+// lane needs and a write costs about the same with one lane active as with eight, so the
+// writes run once per covered pixel of the busiest lane rather than once per bbox pixel.
 fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32) {
     let b0 = i32(edge_bias(v1, v2));
     let b1 = i32(edge_bias(v2, v0));
     let b2 = i32(edge_bias(v0, v1));
     let ikey = ~id;
     let width = i32(frame.size.x);
-    for (var y = bb.y; y <= bb.w; y++) {
-        for (var x = bb.x; x <= bb.z; x++) {
-            let p = pixel_centre(x, y);
-            let e0 = edge32(v1, v2, p);
-            let e1 = edge32(v2, v0, p);
-            let e2 = edge32(v0, v1, p);
-            if (e0 >= b0 && e1 >= b1 && e2 >= b2) {
-                let d = depth_at(f32(e1), f32(e2), z);
-                if (d <= 1.0) {
-                    vis_write(u32(y * width + x), depth_key(d), ikey);
+    let w = u32(bb.z - bb.x);                       // bbox width - 1
+    let sh = select(min(firstLeadingBit(w) + 1u, 5u), 0u, w == 0u);
+    let seg = 1 << sh;                              // pixels of a row in a chunk
+    let rows = 1 << (5u - sh);                      // rows in a chunk
+    for (var y0 = bb.y; y0 <= bb.w; y0 += rows) {
+        for (var x0 = bb.x; x0 <= bb.z; x0 += seg) {
+            var mask = 0u;
+            for (var y = y0; y < min(y0 + rows, bb.w + 1); y++) {
+                for (var x = x0; x < min(x0 + seg, bb.z + 1); x++) {
+                    let p = pixel_centre(x, y);
+                    let e0 = edge32(v1, v2, p);
+                    let e1 = edge32(v2, v0, p);
+                    let e2 = edge32(v0, v1, p);
+                    if (e0 >= b0 && e1 >= b1 && e2 >= b2 && depth_at(f32(e1), f32(e2), z) <= 1.0) {
+                        mask |= 1u << (u32(y - y0) << sh | u32(x - x0));
+                    }
                 }
+            }
+            while (mask != 0u) {
+                let bit = firstTrailingBit(mask);
+                mask &= mask - 1u;
+                let x = x0 + i32(bit & u32(seg - 1));
+                let y = y0 + i32(bit >> sh);
+                let p = pixel_centre(x, y);
+                let d = depth_at(f32(edge32(v2, v0, p)), f32(edge32(v0, v1, p)), z);
+                vis_write(u32(y * width + x), depth_key(d), ikey);
             }
         }
     }
