@@ -222,7 +222,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
             Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
-            Bind("clip"), *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
+            *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
             Bind(blocks)),), indirect=("shade_grid", 4 * grid)))
     return steps
 

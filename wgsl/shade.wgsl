@@ -8,8 +8,9 @@
 //   branch a lane takes, so the modes only choose the inputs): flat lights the face
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
-// Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color, clip, shadow_views, shadow_maps, uvs, textures, texels,
+// Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos and
+//        world_normal (with clip x and y in their w: transform.wgsl), vertex_color,
+//        shadow_views, shadow_maps, uvs, textures, texels,
 //        blocks (coherent_blocks or pixel_blocks: 1 + block index per entry, 0 past the
 //        end; the grid comes from background).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
@@ -44,13 +45,12 @@
 @group(0) @binding(12) var<storage, read_write> out_depth: array<f32>;
 @group(0) @binding(13) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(14) var<storage, read_write> out_ids: array<vec2i>;
-@group(0) @binding(15) var<storage, read> clip: array<vec4f>;
-@group(0) @binding(16) var<storage, read> shadow_views: array<ShadowView>;
-@group(0) @binding(17) var<storage, read> shadow_maps: array<u32>;
-@group(0) @binding(18) var<storage, read> uvs: array<vec2f>;
-@group(0) @binding(19) var<storage, read> textures: array<TextureInfo>;
-@group(0) @binding(20) var<storage, read> texels: array<vec4f>;
-@group(0) @binding(21) var<storage, read> blocks: array<u32>;
+@group(0) @binding(15) var<storage, read> shadow_views: array<ShadowView>;
+@group(0) @binding(16) var<storage, read> shadow_maps: array<u32>;
+@group(0) @binding(17) var<storage, read> uvs: array<vec2f>;
+@group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
+@group(0) @binding(19) var<storage, read> texels: array<vec4f>;
+@group(0) @binding(20) var<storage, read> blocks: array<u32>;
 
 // Perspective-correct barycentrics of NDC point ndc: the point sum(b_i V_i) of the triangle's
 // plane that projects onto it, solved in homogeneous coordinates.
@@ -70,7 +70,7 @@ struct Tri {
     p0: vec3f,
     p1: vec3f,
     p2: vec3f,
-    c0: vec4f,
+    c0: vec4f,              // clip x, y, w of the vertices (z unused)
     c1: vec4f,
     c2: vec4f,
     n0: vec3f,              // world vertex normals (zero for flat shading)
@@ -89,16 +89,24 @@ fn load_triangle(tri: u32) -> Tri {
     let inst = vert_instance[t.f.x];
     t.mi = instances[inst].material;
     t.shading = materials[t.mi].shading;
-    t.p0 = world_pos[t.f.x].xyz;
-    t.p1 = world_pos[t.f.y].xyz;
-    t.p2 = world_pos[t.f.z].xyz;
-    t.c0 = clip[t.f.x];
-    t.c1 = clip[t.f.y];
-    t.c2 = clip[t.f.z];
+    // two vec4 loads per vertex: position and clip x, normal and clip y; clip w (what the
+    // barycentrics need besides x and y) is computed as transform computed it
+    let a0 = world_pos[t.f.x];
+    let a1 = world_pos[t.f.y];
+    let a2 = world_pos[t.f.z];
+    let b0 = world_normal[t.f.x];
+    let b1 = world_normal[t.f.y];
+    let b2 = world_normal[t.f.z];
+    t.p0 = a0.xyz;
+    t.p1 = a1.xyz;
+    t.p2 = a2.xyz;
+    t.c0 = vec4f(a0.w, b0.w, 0.0, (frame.view_proj * vec4f(a0.xyz, 1.0)).w);
+    t.c1 = vec4f(a1.w, b1.w, 0.0, (frame.view_proj * vec4f(a1.xyz, 1.0)).w);
+    t.c2 = vec4f(a2.w, b2.w, 0.0, (frame.view_proj * vec4f(a2.xyz, 1.0)).w);
     if (t.shading != SHADING_FLAT) {
-        t.n0 = world_normal[t.f.x].xyz;
-        t.n1 = world_normal[t.f.y].xyz;
-        t.n2 = world_normal[t.f.z].xyz;
+        t.n0 = b0.xyz;
+        t.n1 = b1.xyz;
+        t.n2 = b2.xyz;
     }
     t.face_n = normalize(cross(t.p1 - t.p0, t.p2 - t.p0)) * select(1.0, -1.0, instances[inst].mirrored != 0u);
     t.double_sided = materials[t.mi].double_sided != 0u;

@@ -1,6 +1,7 @@
 // transform: model -> world -> clip for every vertex of the scene.
 // Reads: positions, normals (model space), vert_instance, instances, frame.
-// Writes: world_pos (xyz, 1), world_normal (unit xyz, 0), clip (WebGPU clip space);
+// Writes: clip (WebGPU clip space); world_pos (xyz, clip x) and world_normal (unit xyz,
+// clip y), so that shade reads a vertex with two vec4 loads (and computes clip w itself);
 // with CLIP_ONLY (a shadow view) only clip.
 #import types
 #import dispatch
@@ -22,11 +23,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     }
     let inst = vert_instance[v];
     let w = instances[inst].model * vec4f(positions[v].xyz, 1.0);
-    clip[v] = frame.view_proj * vec4f(w.xyz, 1.0);
+    let c = frame.view_proj * vec4f(w.xyz, 1.0);
+    clip[v] = c;
 #ifndef CLIP_ONLY
     let n = (instances[inst].normal_matrix * vec4f(normals[v].xyz, 0.0)).xyz;
     let len = length(n);
-    world_pos[v] = vec4f(w.xyz, 1.0);
-    world_normal[v] = vec4f(select(vec3f(0.0), n / len, len > 0.0), 0.0);
+    world_pos[v] = vec4f(w.xyz, c.x);
+    world_normal[v] = vec4f(select(vec3f(0.0), n / len, len > 0.0), c.y);
 #endif
 }
