@@ -67,14 +67,18 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     return w
 
 
+VIEW_PLANES_STRIDE = 256   # bytes per view in view_planes (a storage-binding offset step)
+VIEW_PLANES_BYTES = 112    # what cull_clusters binds of one view: array<vec4f, 7>
+
+
 def pack_view_planes(camera: Camera) -> np.ndarray:
-    """What cull_clusters needs of a view, in 256 bytes (one storage-binding offset step per
-    view): the six planes of its view volume in world space, (a, b, c, d) with
-    a x + b y + c z + d >= 0 inside (rows of the view-projection matrix: w + x, w - x, w + y,
-    w - y, z, w - z), then a word that is 1 when back-facing clusters may be culled."""
+    """What cull_clusters needs of a view, in VIEW_PLANES_STRIDE bytes: the six planes of
+    its view volume in world space, (a, b, c, d) with a x + b y + c z + d >= 0 inside
+    (rows of the view-projection matrix: w + x, w - x, w + y, w - y, z, w - z), then a word
+    that is 1 when back-facing clusters may be culled."""
     m = (camera.projection_matrix @ camera.view_matrix).astype(np.float64)
     planes = np.stack([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[2], m[3] - m[2]])
-    out = np.zeros(64, np.float32)
+    out = np.zeros(VIEW_PLANES_STRIDE // 4, np.float32)
     out[:24] = planes.ravel()
     out[24] = 1.0 if cone_culling_applies(camera) else 0.0
     return out

@@ -22,7 +22,6 @@ from .tessellation import tessellate
 
 OUTPUTS = ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id")
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
-# output name -> (buffer, bytes per pixel)
 # Frame.timings entries measured on the host rather than passes: the wait for the GPU and the
 # readback (PROFILED_WAIT with profile=True, when every pass was already waited for on its
 # own) and the whole render() call.
@@ -31,6 +30,7 @@ PROFILED_WAIT = "wait+readback"
 TOTAL = "total"
 HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
 
+# output name -> (buffer, bytes per pixel)
 _OUT_BUFFERS = {
     "color": ("out_color", 4), "color_linear": ("out_linear", 16), "depth": ("out_depth", 4),
     "normal": ("out_normal", 12), "triangle_id": ("out_ids", 8), "instance_id": ("out_ids", 8),

@@ -441,7 +441,7 @@ class Scene:
         for node in self.nodes:
             if node.mesh is not None:
                 m = node.world_transform()
-                p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+                p = self._world_positions(node, m)
                 radius = max(radius, float(np.linalg.norm(p - centre, axis=1).max()) + self._pad(node, m))
         return centre, max(radius, 1e-6)
 
@@ -456,12 +456,17 @@ class Scene:
             key = (node.mesh.version, m.tobytes())
             cached = self._vertex_bounds.get(id(node))
             if cached is None or cached[0] != key:
-                p = node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+                p = self._world_positions(node, m)
                 cached = (key, p.min(0), p.max(0))
                 self._vertex_bounds[id(node)] = cached
             pad = self._pad(node, m)
             lo, hi = np.minimum(lo, cached[1] - pad), np.maximum(hi, cached[2] + pad)
         return lo, hi
+
+    @staticmethod
+    def _world_positions(node: Node, m: np.ndarray) -> np.ndarray:
+        """Node's mesh vertices under its world transform m (float64)."""
+        return node.mesh.positions.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
 
     @staticmethod
     def _pad(node: Node, m: np.ndarray) -> float:
