@@ -20,7 +20,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .clusters import CLUSTER
-from .packing import CHUNK_STRIDE, FRAME_BYTES, STATUS_CLIP, STATUS_RECORDS
+from .packing import (
+    CHUNK_STRIDE,
+    FRAME_BYTES,
+    STATUS_CLIP,
+    STATUS_RECORDS,
+    VIEW_PLANES_BYTES,
+    VIEW_PLANES_STRIDE,
+)
 
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
@@ -122,7 +129,8 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Clear("cluster_list"),
             Dispatch("cull_clusters", culling | (defines & {"DEPTH_ONLY"}), ((
                 frame, chunk, Bind("clusters"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-                Bind("cluster_list"), Bind("cluster_grid"), Bind("view_planes", 256 * view, 112)),),
+                Bind("cluster_list"), Bind("cluster_grid"),
+                Bind("view_planes", VIEW_PLANES_STRIDE * view, VIEW_PLANES_BYTES)),),
                 linear_grid((start + count - 1) // CLUSTER - start // CLUSTER + 1), label=label + "cull_clusters"),
             Clear("status", 4 * STATUS_RECORDS, 4),
             Clear("status", 4 * STATUS_CLIP, 4),
@@ -147,7 +155,7 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Dispatch("bin_scan", frozenset(), ((
                 frame, Bind("tile_count"), Bind("tile_offset"), Bind("tile_queue"), Bind("status"),
                 Bind("dispatch")),), (1, 1, 1), label=label + "bin_scan"),
-            Dispatch("bin_scatter", frozenset(), ((
+            Dispatch("bin_scatter", binning, ((
                 frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_list"),
                 Bind("status"), Bind("tile_occluder"), Bind("tile_count"), Bind("tile_wide")),),
                 indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER),

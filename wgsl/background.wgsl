@@ -97,10 +97,7 @@ fn list_block(b: u32, coherent_block: bool) {
     } else {
         pixel_blocks[k] = b + 1u;
     }
-    let per_group = select(SHADE_WG / SHADE_BLOCK, SHADE_WG, coherent_block);
-    if (k % per_group == 0u) {
-        grow_grid(grid, k / per_group + 1u);
-    }
+    grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, coherent_block));
 }
 
 @compute @workgroup_size(64)

@@ -16,11 +16,12 @@ const WG: u32 = 256u;
 var<workgroup> sums: array<u32, WG>;
 var<workgroup> busy: array<u32, WG>;
 
-// 1-D workgroup count n laid out as (x, y) with x <= 65535.
+// 1-D workgroup count n laid out by fold_grid.
 fn write_grid(at: u32, n: u32) {
-    dispatch[at] = min(n, 65535u);
-    dispatch[at + 1u] = (n + 65534u) / 65535u;
-    dispatch[at + 2u] = 1u;
+    let g = fold_grid(n);
+    dispatch[at] = g.x;
+    dispatch[at + 1u] = g.y;
+    dispatch[at + 2u] = g.z;
 }
 
 @compute @workgroup_size(256)

@@ -1,7 +1,7 @@
 // bin_scatter: one thread per large-triangle record; appends the record index to the list
 // of every tile it overlaps (same test as the count in bin_count) unless the tile's occluder
-// hides it (tiles.wgsl): narrow triangles from the front of the tile's list space, wide
-// ones (64-bit edge functions) from its back. Order inside a tile is free: raster_tile
+// hides it (tiles.wgsl; never with NO_OCCLUSION_CULLING): narrow triangles from the front
+// of the tile's list space, wide ones (64-bit edge functions) from its back. Order inside a tile is free: raster_tile
 // resolves by the (depth, id) key, which does not depend on order.
 // Reads: frame, records, tile_offset, tile_count, tile_occluder, status.
 // Writes: tile_fill, tile_wide (entries kept at the front / back), tile_list.
@@ -32,7 +32,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         for (var tx = tb.x; tx <= tb.z; tx++) {
             let tile = u32(ty) * frame.tiles.x + u32(tx);
             let cov = tile_coverage(t, tx, ty);
-            if ((cov.flags & TILE_OVERLAP) != 0u && !occluded(cov, tile_occluder[tile])) {
+#ifdef NO_OCCLUSION_CULLING
+            let keep = (cov.flags & TILE_OVERLAP) != 0u;
+#else
+            let keep = (cov.flags & TILE_OVERLAP) != 0u && !occluded(cov, tile_occluder[tile]);
+#endif
+            if (keep) {
                 if (t.wide == 0u) {
                     tile_list[tile_offset[tile] + atomicAdd(&tile_fill[tile], 1u)] = r;
                 } else {

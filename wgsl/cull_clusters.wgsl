@@ -30,6 +30,8 @@
 @group(0) @binding(7) var<storage, read_write> dispatch: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read> view_planes: array<vec4f, 7>;   // 6 planes, flags
 
+const CLUSTER_GRID: u32 = 0u;   // setup's grid (x, y, z) and the list's length in cluster_grid
+
 // Smallest angle, as a cosine margin, between the view rays and any triangle plane of a
 // culled cluster: near edge-on triangles are left to setup, whose snapped winding decides.
 const CONE_MARGIN: f32 = 0.02;
@@ -105,8 +107,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
 #endif
 #endif
     if (keep) {
-        let k = atomicAdd(&dispatch[3], 1u);
+        let k = atomicAdd(&dispatch[CLUSTER_GRID + 3u], 1u);
         cluster_list[k] = c + 1u;
-        grow_grid(0u, k + 1u);
+        grow_for_entry(CLUSTER_GRID, k, 1u);    // setup: a workgroup per cluster
     }
 }

@@ -9,6 +9,7 @@
 //        kept), tile_wide (wide entries kept), tile_queue, tile_list, status.
 // Writes: vis.
 #import types
+#import dispatch
 #import fixed
 #import vis
 
@@ -84,7 +85,7 @@ fn in_bbox(t: RasterTri, x: i32, y0: i32) -> bool {
 @compute @workgroup_size(16, 4)
 fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
-    let k = wid.x + wid.y * nwg.x;
+    let k = workgroup_index(wid, nwg);
     if (k >= status[STATUS_TILES]) {
         return;
     }

@@ -32,7 +32,7 @@
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     // workgroup -> cluster on cull_clusters' list -> triangle
-    let k = wid.x + wid.y * nwg.x;
+    let k = workgroup_index(wid, nwg);
     let entry = select(0u, cluster_list[min(k, arrayLength(&cluster_list) - 1u)], k < arrayLength(&cluster_list));
     let t = (entry - 1u) * CLUSTER + lid;
     if (entry == 0u || t < chunk.start || t >= chunk.start + chunk.count) {
@@ -55,9 +55,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         atomicMax(&status[STATUS_CLIP_MAX], k + 1u);
         if (k < frame.clip_capacity) {
             clip_list[k] = t;
-            if (k % 64u == 0u) {
-                grow_grid(DISPATCH_CLIP, k / 64u + 1u);
-            }
+            grow_for_entry(DISPATCH_CLIP, k, WG_LINEAR);
         } else {
             atomicOr(&status[STATUS_FLAGS], FAIL_CLIP);
         }

@@ -22,6 +22,7 @@
 //         mesh, node index; -1 background), for covered pixels (background writes the
 //         others). Unrequested outputs are bound but not written.
 #import types
+#import dispatch
 #import color
 #import fixed
 #import shadow
@@ -63,7 +64,6 @@ fn barycentrics(c0: vec4f, c1: vec4f, c2: vec4f, ndc: vec2f) -> vec3f {
 
 // What shading reads of a triangle: gathered once per pixel, or once per coherent block.
 struct Tri {
-    id: u32,
     f: vec3u,
     mi: u32,
     shading: u32,
@@ -84,7 +84,6 @@ struct Tri {
 
 fn load_triangle(tri: u32) -> Tri {
     var t: Tri;
-    t.id = tri;
     t.f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);
     let inst = vert_instance[t.f.x];
     t.mi = instances[inst].material;
@@ -187,7 +186,7 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri) {
 // thread -> entry of background's list (1 + block index), 0 past the list's end (the grid
 // covers whole workgroups, and whole rows of them once it has more than one row)
 fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
-    let i = (wid.x + wid.y * nwg.x) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
+    let i = workgroup_index(wid, nwg) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
     return select(0u, blocks[min(i, arrayLength(&blocks) - 1u)], i < arrayLength(&blocks));
 }
 

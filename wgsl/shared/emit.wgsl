@@ -77,9 +77,7 @@ fn record_large(t: RasterTri) {
         return;
     }
     records[r] = t;
-    if (r % 64u == 0u) {
-        grow_grid(DISPATCH_BIN_COUNT, r / 64u + 1u);
-    }
+    grow_for_entry(DISPATCH_BIN_COUNT, r, WG_LINEAR);
 }
 
 // Snap, cull, bound and route one (possibly clipped) triangle.

@@ -1,5 +1,5 @@
-// The optional outputs (AOVs) of a covered pixel, written by shade (background writes its
-// own). Each is compiled in only when requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL,
+// The optional outputs (AOVs) of a pixel, written by shade and by background (whose
+// ALIGNED_ROWS variant writes them as vec4s itself). Each is compiled in only when requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL,
 // OUT_IDS); the including pass declares out_linear, out_depth, out_normal and out_ids.
 
 // Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold

@@ -69,7 +69,7 @@ fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> TileCover {
     let rounding = terms * (1.0 / 1048576.0);
     near = max(near - rounding, min(min(t.z.x, t.z.y), t.z.z));
     far = min(far + rounding, max(max(t.z.x, t.z.y), t.z.z));
-    return TileCover(select(0u, TILE_OVERLAP, overlap) | select(0u, TILE_COVERED, overlap & covered),
+    return TileCover(select(0u, TILE_OVERLAP, overlap) | select(0u, TILE_COVERED, covered),
                      near, far);
 }
 
