@@ -309,28 +309,37 @@ def test_every_pixel_gets_its_outputs_from_background_or_shade(request, which, s
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
-    """background puts an 8-pixel block that shows one triangle on the coherent list (one
-    thread per block) and any other on the pixel list: a tiny triangle in front of one
-    pixel moves its block to the other list without changing that block's other pixels."""
+    """background puts an 8-pixel block whose covered pixels show at most two triangles on
+    the coherent list (one thread per block, each triangle gathered once) and any other on
+    the pixel list: one tiny triangle in front of a pixel keeps its block coherent, a second
+    one in the same block moves it to the pixel list, and neither changes how the block's
+    other pixels, or the first tiny triangle's, are shaded."""
     big = np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])
-    # a one-pixel triangle around pixel (x=13, y=5) of a 64 x 16 image, nearer than big
-    cx, cy = (13.5 / 64) * 2 - 1, 1 - (5.5 / 16) * 2
-    tiny = np.array([[[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]]])
+
+    def tiny(x: int, y: int) -> np.ndarray:
+        """A one-pixel triangle around pixel (x, y) of a 64 x 16 image, nearer than big."""
+        cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
+        return np.array([[[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]]])
+
     renderer = request.getfixturevalue(which)
     lit, lists = [], []
-    for tris in (big, np.concatenate([big, tiny])):
+    for tris in (big, np.concatenate([big, tiny(13, 5)]), np.concatenate([big, tiny(13, 5), tiny(10, 5)])):
         scene = soup_scene(tris)
         scene.nodes[0].material.shading = "phong"
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         lit.append(renderer.render(scene, ndc_camera(64, 16), outputs=("color_linear", "triangle_id")))
         lists.append(shade_lists(renderer))
-    # 8 x 16 blocks: all coherent at first; then the tiny triangle's block(s) on the pixel list
-    assert lists[0] == (0, 128) and 1 <= lists[1][0] <= 2 and sum(lists[1]) == 128
-    moved = lit[1].triangle_id == 1
-    assert moved.sum() >= 1 and (lit[1].triangle_id[5, 8:16] == 0).sum() >= 6
-    same = ~moved
+    # 8 x 16 blocks, all coherent with big alone and with one tiny triangle; the second puts
+    # the block of pixels 8..15 of row 5 (and no other) on the pixel list
+    assert lists[0] == (0, 128) and lists[1] == (0, 128) and lists[2] == (1, 127)
+    ids = lit[2].triangle_id
+    assert ids[5, 13] == 1 and ids[5, 10] == 2 and (ids[5, 8:16] == 0).sum() == 6
+    assert (lit[1].triangle_id == 1).sum() == 1 and (ids > 0).sum() == 2
     assert len(np.unique(lit[0].color_linear[..., 0])) > 100     # lit pixel by pixel
-    assert np.array_equal(lit[0].color_linear[same], lit[1].color_linear[same])
+    big_only = ids == 0
+    for k in (1, 2):
+        assert np.array_equal(lit[0].color_linear[big_only], lit[k].color_linear[big_only])
+    assert np.array_equal(lit[1].color_linear[5, 13], lit[2].color_linear[5, 13])
 
 
 def test_clip_list_overflow_grows_and_reruns():

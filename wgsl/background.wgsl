@@ -1,8 +1,8 @@
 // background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). Writes the
 // background outputs of all its pixels (shade then overwrites the covered ones) and, when
 // any pixel of the block holds geometry, appends the block to one of shade's two lists,
-// growing that list's indirect grid: the coherent list when all its covered pixels show one
-// triangle, else the pixel list.
+// growing that list's indirect grid: the coherent list when its covered pixels show at most
+// two triangles, else the pixel list.
 // With ALIGNED_ROWS (image width a multiple of SHADE_BLOCK, so a block starts on a multiple
 // of 8 pixels) a block is read as 4 vec4 loads and written as 2 vec4 stores per 32-bit
 // output: on a CPU backend each load or store instruction costs about the same whatever
@@ -72,19 +72,25 @@ fn write_background(p0: u32, count: u32) {
 #endif
 }
 
-// What a block shows so far: whether any pixel is covered, and whether every covered pixel
-// shows the same triangle (id key `first`).
+// What a block shows so far: whether any pixel is covered, and whether its covered pixels
+// show at most two triangles (id keys `first` and `second`).
 struct Seen {
     covered: bool,
-    one: bool,
+    few: bool,
     first: u32,
+    second: u32,
 }
 
 fn see(seen: ptr<function, Seen>, key: vec2u) {
     if (key.y != 0u) {
-        (*seen).one = (*seen).one && (!(*seen).covered || key.x == (*seen).first);
+        if (!(*seen).covered) {
+            (*seen).first = key.x;
+            (*seen).second = key.x;
+        } else if (key.x != (*seen).first) {
+            (*seen).few = (*seen).few && (key.x == (*seen).second || (*seen).second == (*seen).first);
+            (*seen).second = key.x;
+        }
         (*seen).covered = true;
-        (*seen).first = key.x;
     }
 }
 
@@ -109,7 +115,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let origin = block_origin(b);
     let p0 = origin.y * frame.size.x + origin.x;
     let count = min(SHADE_BLOCK, frame.size.x - origin.x);
-    var seen = Seen(false, true, 0u);
+    var seen = Seen(false, true, 0u, 0u);
 #ifdef ALIGNED_ROWS
     for (var k = 0u; k < SHADE_BLOCK / 2u; k++) {
         let keys = vis[p0 / 2u + k];
@@ -123,6 +129,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
 #endif
     write_background(p0, count);
     if (seen.covered) {
-        list_block(b, seen.one);
+        list_block(b, seen.few);
     }
 }

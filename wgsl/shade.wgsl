@@ -1,7 +1,7 @@
 // shade: deferred material evaluation from the visibility buffer, over the row blocks that
 // background listed (those holding any geometry): the COHERENT variant runs one thread per
-// block whose covered pixels all show one triangle (gathered once for the block), the other
-// one thread per pixel of the remaining blocks.
+// block whose covered pixels show at most two triangles (each gathered once for the block),
+// the other one thread per pixel of the remaining blocks.
 //   key -> triangle -> perspective-correct barycentrics (solved in homogeneous clip space,
 //   so near-clipped triangles interpolate correctly) -> position and normal -> lights.
 //   Lighting is evaluated once per pixel whatever the mode (a CPU SIMD backend runs every
@@ -191,8 +191,23 @@ fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32
 }
 
 #ifdef COHERENT
-// Coherent blocks (all covered pixels show one triangle): one thread per block, which
-// gathers the triangle once and shades each covered pixel.
+// t1 where b, else t0, field by field (the per-pixel choice of a two-triangle block:
+// selects cost a CPU SIMD backend far less than gathering the triangle per pixel).
+fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
+    return Tri(select(t0.f, t1.f, b), select(t0.mi, t1.mi, b), select(t0.shading, t1.shading, b),
+               select(t0.p0, t1.p0, b), select(t0.p1, t1.p1, b), select(t0.p2, t1.p2, b),
+               select(t0.c0, t1.c0, b), select(t0.c1, t1.c1, b), select(t0.c2, t1.c2, b),
+               select(t0.n0, t1.n0, b), select(t0.n1, t1.n1, b), select(t0.n2, t1.n2, b),
+               select(t0.face_n, t1.face_n, b), select(t0.double_sided, t1.double_sided, b),
+               Lit(select(t0.lit.color, t1.lit.color, b), select(t0.lit.specular, t1.lit.specular, b),
+                   select(t0.lit.emission, t1.lit.emission, b), select(t0.lit.ka, t1.lit.ka, b),
+                   select(t0.lit.kd, t1.lit.kd, b), select(t0.lit.ks, t1.lit.ks, b),
+                   select(t0.lit.shininess, t1.lit.shininess, b)),
+               select(t0.ids, t1.ids, b));
+}
+
+// Coherent blocks (covered pixels show at most two triangles): one thread per block, which
+// gathers each triangle once and shades each covered pixel.
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
@@ -203,19 +218,35 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     let origin = block_origin(entry - 1u);
     let x0 = origin.x;
     let y = origin.y;
-    var tri = 0u;
+    // the block's triangles: `first` is the leftmost covered pixel's, `second` any other
+    var first = 0u;
+    var second = 0u;
+    var any_covered = false;
     var covered = array<bool, SHADE_BLOCK>();
+    var shows_second = array<bool, SHADE_BLOCK>();
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (x0 + k < frame.size.x) {
             let key = vis[y * frame.size.x + x0 + k];
             covered[k] = key.y != 0u;
-            tri = select(tri, ~key.x, key.y != 0u);
+            if (covered[k]) {
+                if (!any_covered) {
+                    first = ~key.x;
+                    second = first;
+                    any_covered = true;
+                }
+                shows_second[k] = ~key.x != first;
+                second = select(second, ~key.x, shows_second[k]);
+            }
         }
     }
-    let t = load_triangle(tri);
+    let t0 = load_triangle(first);
+    var t1 = t0;
+    if (second != first) {
+        t1 = load_triangle(second);     // the loads are skipped in lanes of one-triangle blocks
+    }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (covered[k]) {
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), t);
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, shows_second[k]));
         }
     }
 }
