@@ -1,7 +1,8 @@
 // raster_tile: one workgroup per non-empty TILE x TILE tile. Each of its TILE x (TILE / 4)
 // threads owns a vertical strip of 4 pixels, walks the tile's list once, evaluates the edge
 // functions at its first pixel and steps them down the strip with additions, keeps the
-// nearest (depth, id) per pixel in registers and makes one visibility write per pixel.
+// nearest (depth, id) per pixel in registers and makes one visibility write per pixel (a
+// plain store: no other thread of this dispatch writes that pixel).
 // A tile's list holds the narrow triangles (32-bit edge functions are exact) at its front
 // and the wide ones at its back (bin_scatter), walked by two loops so that the 64-bit code,
 // which a SIMD backend would run for every entry, runs only for wide ones.
@@ -115,7 +116,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     let h = i32(frame.size.y);
     for (var r = 0; r < STRIP; r++) {
         if (best[r].x != 0u && y0 + r < h) {
-            vis_write(row + u32(r) * frame.size.x, best[r].x, best[r].y);
+            vis_write_owned(row + u32(r) * frame.size.x, best[r].x, best[r].y);
         }
     }
 }

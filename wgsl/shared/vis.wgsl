@@ -8,38 +8,83 @@
 // phases over the whole frame: PHASE_DEPTH keeps the nearest depth, then PHASE_ID keeps
 // the lowest id among fragments at exactly that depth. Same bytes as VIS64.
 
+// Each mode defines the word a fragment writes (vis_slot), its value there (vis_value) and
+// whether the fragment is nearer than what the pixel holds (vis_nearer); the writes below
+// are the same text for all of them.
 #ifdef DEPTH_ONLY
 // Shadow maps: one 32-bit ~depth per texel, no ids.
 @group(1) @binding(0) var<storage, read_write> vis: array<atomic<u32>>;
 
-fn vis_write(p: u32, dkey: u32, ikey: u32) {
-    if (dkey > atomicLoad(&vis[p])) {
-        atomicMax(&vis[p], dkey);
-    }
+fn vis_slot(p: u32) -> u32 {
+    return p;
+}
+
+fn vis_value(dkey: u32, ikey: u32) -> u32 {
+    return dkey;
+}
+
+fn vis_nearer(p: u32, dkey: u32, ikey: u32) -> bool {
+    return dkey > atomicLoad(&vis[p]);
 }
 #else
 #ifdef VIS64
 @group(1) @binding(0) var<storage, read_write> vis: array<atomic<u64>>;
 
-fn vis_write(p: u32, dkey: u32, ikey: u32) {
-    let key = (u64(dkey) << 32u) | u64(ikey);
-    if (key > atomicLoad(&vis[p])) {
-        atomicMax(&vis[p], key);
-    }
+fn vis_slot(p: u32) -> u32 {
+    return p;
+}
+
+fn vis_value(dkey: u32, ikey: u32) -> u64 {
+    return (u64(dkey) << 32u) | u64(ikey);
+}
+
+fn vis_nearer(p: u32, dkey: u32, ikey: u32) -> bool {
+    return vis_value(dkey, ikey) > atomicLoad(&vis[p]);
 }
 #else
 @group(1) @binding(0) var<storage, read_write> vis: array<atomic<u32>>;
 
-fn vis_write(p: u32, dkey: u32, ikey: u32) {
 #ifdef PHASE_DEPTH
-    if (dkey > atomicLoad(&vis[2u * p + 1u])) {
-        atomicMax(&vis[2u * p + 1u], dkey);
-    }
+fn vis_slot(p: u32) -> u32 {
+    return 2u * p + 1u;
+}
+
+fn vis_value(dkey: u32, ikey: u32) -> u32 {
+    return dkey;
+}
+
+fn vis_nearer(p: u32, dkey: u32, ikey: u32) -> bool {
+    return dkey > atomicLoad(&vis[2u * p + 1u]);
+}
 #else
-    if (dkey == atomicLoad(&vis[2u * p + 1u]) && ikey > atomicLoad(&vis[2u * p])) {
-        atomicMax(&vis[2u * p], ikey);
-    }
-#endif
+fn vis_slot(p: u32) -> u32 {
+    return 2u * p;
+}
+
+fn vis_value(dkey: u32, ikey: u32) -> u32 {
+    return ikey;
+}
+
+fn vis_nearer(p: u32, dkey: u32, ikey: u32) -> bool {
+    return dkey == atomicLoad(&vis[2u * p + 1u]) && ikey > atomicLoad(&vis[2u * p]);
 }
 #endif
 #endif
+#endif
+
+// Keep fragment (dkey, ikey) at pixel p if it is nearer; other invocations may write p at
+// the same time (setup, clip: triangles overlap), hence atomicMax after the cheap check.
+fn vis_write(p: u32, dkey: u32, ikey: u32) {
+    if (vis_nearer(p, dkey, ikey)) {
+        atomicMax(&vis[vis_slot(p)], vis_value(dkey, ikey));
+    }
+}
+
+// The same for an invocation that is the only writer of p in its dispatch (raster_tile: a
+// tile's pixels belong to one thread each): a plain store after the check, which a CPU
+// backend makes far more cheaply than an atomic read-modify-write.
+fn vis_write_owned(p: u32, dkey: u32, ikey: u32) {
+    if (vis_nearer(p, dkey, ikey)) {
+        atomicStore(&vis[vis_slot(p)], vis_value(dkey, ikey));
+    }
+}
