@@ -4,9 +4,12 @@ buffers fill, and resources are reused between frames."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import trimesh
+import wgpu
 from conftest import clip_of, ndc_camera, soup_scene
 from reference import rasterize
 
@@ -127,6 +130,26 @@ def test_two_renders_are_byte_identical(renderer):
     scene, cam = demo_like_scene()
     a = renderer.render(scene, cam, outputs=ALL)
     b = renderer.render(scene, cam, outputs=ALL)
+    for name in ALL:
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+
+
+def test_outputs_read_in_place_and_through_staging_are_byte_identical(renderer):
+    """On a CPU adapter the output buffers are mapped and read in place (no staging copy);
+    a renderer made to read them through a staging buffer, as on a GPU, returns the same
+    bytes for every output."""
+    if renderer.info.adapter_type == "CPU":
+        assert renderer.info.direct_reads
+    scene, cam = demo_like_scene()
+    a = renderer.render(scene, cam, outputs=ALL)
+    with wr.Renderer() as staged:
+        staged.info = dataclasses.replace(staged.info, direct_reads=False)
+        b = staged.render(scene, cam, outputs=ALL)
+        assert not any(buf.usage & wgpu.BufferUsage.MAP_READ for name, buf in staged._buffers.items()
+                       if name != "staging")
+    if renderer.info.direct_reads:
+        assert renderer._buffers["out_color"].usage & wgpu.BufferUsage.MAP_READ
+        assert "staging" not in renderer._buffers
     for name in ALL:
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
 

@@ -16,6 +16,7 @@ INSTALL_HINT = (
 REQUIRED_FEATURES = ("shader-int64",)
 INT64_ATOMICS = "shader-int64-atomic-min-max"   # optional: the 64-bit visibility path
 TIMESTAMPS = "timestamp-query"                  # optional: per-pass GPU times
+MAPPABLE = "mappable-primary-buffers"           # optional, CPU adapters: outputs mapped directly
 
 
 class NoAdapterError(RuntimeError):
@@ -33,6 +34,7 @@ class DeviceInfo:
     features: frozenset[str]
     vis64: bool  # 64-bit atomicMin/Max visibility buffer in use
     timestamps: bool
+    direct_reads: bool  # output buffers are mapped for reading, no staging copy (CPU adapters)
 
     @property
     def visibility_path(self) -> str:
@@ -97,6 +99,11 @@ def open_device(
     timestamps = TIMESTAMPS in adapter.features
     if timestamps:
         features.append(TIMESTAMPS)
+    # On a CPU adapter every buffer is host memory, so mapping the outputs themselves saves
+    # the copy through a staging buffer; on a GPU such buffers would live in slow memory.
+    direct_reads = adapter.info.get("adapter_type") == "CPU" and MAPPABLE in adapter.features
+    if direct_reads:
+        features.append(MAPPABLE)
     lim = adapter.limits
     limits = {
         "max-storage-buffer-binding-size": lim["max-storage-buffer-binding-size"],
@@ -115,4 +122,5 @@ def open_device(
         features=frozenset(adapter.features),
         vis64=vis64,
         timestamps=timestamps,
+        direct_reads=direct_reads,
     )

@@ -281,10 +281,11 @@ class Renderer:
                      [(v.camera.width // pk.TILE) ** 2 for v in views])
         self._check_binding(f"a {width}x{height} visibility buffer", n * 8)
         self._buffer("vis", n * 8, exact=True)
+        readable = _STORAGE | (wgpu.BufferUsage.MAP_READ if self.info.direct_reads else 0)
         for name, bpp in set(_OUT_BUFFERS.values()):
             if name in outputs:
                 self._check_binding(f"the {name[4:]} output at {width}x{height}", n * bpp)
-                self._buffer(name, n * bpp, exact=True)
+                self._buffer(name, n * bpp, readable, exact=True)
             else:
                 self._release(name)
         self._buffer("unused", 16)
@@ -296,7 +297,7 @@ class Renderer:
         self._buffer("clip_list", self.clip_capacity * 4)
         self._buffer("cluster_list", (-(-self.chunk_triangles // CLUSTER) + 1) * 4, exact=True)
         self._buffer("cluster_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
-        self._buffer("status", pk.STATUS_WORDS * 4)
+        self._buffer("status", pk.STATUS_WORDS * 4, readable)
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("shade_grid", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
@@ -350,7 +351,9 @@ class Renderer:
 
     def _execute(self, steps: list[Step], reads: list[str],
                  profile: bool) -> tuple[dict[str, bytes], dict[str, float]]:
-        """Record and submit the plan, then copy ``reads`` (buffer names) back to the host.
+        """Record and submit the plan, then copy ``reads`` (buffer names) back to the host:
+        mapped in place where ``info.direct_reads`` made them mappable, else through one
+        staging buffer.
 
         Per-pass times come from timestamp queries on GPUs. On CPU adapters (lavapipe)
         timestamps do not bracket the work, so ``profile=True`` instead submits every pass on
@@ -387,20 +390,31 @@ class Renderer:
         if use_ts:
             reads = reads + ["timestamps"]
             enc.resolve_query_set(self._query_set, 0, 2 * k, self._buffers["timestamps"], 0)
+        # buffers created mappable (direct_reads) are read in place, the others through staging
+        direct = [n for n in reads if self._buffers[n].usage & wgpu.BufferUsage.MAP_READ]
+        staged = [n for n in reads if n not in direct]
         offsets, total = [], 0
-        for name in reads:
+        for name in staged:
             offsets.append(total)
             total += self._buffers[name].size
-        staging = self._buffer("staging", total, wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
-        for name, off in zip(reads, offsets, strict=True):
-            enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
+        if staged:
+            staging = self._buffer("staging", total, wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
+            for name, off in zip(staged, offsets, strict=True):
+                enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
         dev.queue.submit([enc.finish()])
         t0 = time.perf_counter()
-        staging.map_sync(wgpu.MapMode.READ, 0, total)
-        raw = staging.read_mapped(0, total, copy=False)
-        data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
-                for name, off in zip(reads, offsets, strict=True)}
-        staging.unmap()
+        data = {}
+        if staged:
+            staging.map_sync(wgpu.MapMode.READ, 0, total)
+            raw = staging.read_mapped(0, total, copy=False)
+            data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
+                    for name, off in zip(staged, offsets, strict=True)}
+            staging.unmap()
+        for name in direct:
+            b = self._buffers[name]
+            b.map_sync(wgpu.MapMode.READ)
+            data[name] = np.frombuffer(b.read_mapped(copy=False), np.uint8).copy()
+            b.unmap()
         timings[PROFILED_WAIT if profile else WAIT] = (time.perf_counter() - t0) * 1e3
         if use_ts:
             ts = data.pop("timestamps").view(np.uint64)[: 2 * k].astype(np.int64)
