@@ -26,8 +26,9 @@ fn edge32(a: vec2i, b: vec2i, p: vec2i) -> i32 {
 }
 
 // Largest vertex extent, in 1/256 px, of a triangle whose edge functions use edge32: up to
-// 4 pixel rows (raster_tile's strips) beyond the bbox still stay below 2^15.
-const NARROW_EXTENT: i32 = 32767 - 4 * 256;
+// 16 pixel rows beyond the bbox (raster_tile evaluates a tile's whole column) still stay
+// below 2^15.
+const NARROW_EXTENT: i32 = 32767 - 16 * 256;
 
 // 0 for a top or left edge, 1 otherwise: a pixel centre is inside when edge - bias >= 0.
 fn edge_bias(a: vec2i, b: vec2i) -> i64 {
