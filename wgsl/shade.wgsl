@@ -221,21 +221,22 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     // the block's triangles: `first` is the leftmost covered pixel's, `second` any other
     var first = 0u;
     var second = 0u;
-    var any_covered = false;
-    var covered = array<bool, SHADE_BLOCK>();
-    var shows_second = array<bool, SHADE_BLOCK>();
+    // bit k: pixel x0 + k shows geometry / shows `second` (bit masks, not bool arrays: a CPU
+    // backend keeps an array indexed by a loop counter in memory)
+    var covered = 0u;
+    var shows_second = 0u;
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (x0 + k < frame.size.x) {
             let key = vis[y * frame.size.x + x0 + k];
-            covered[k] = key.y != 0u;
-            if (covered[k]) {
-                if (!any_covered) {
+            if (key.y != 0u) {
+                if (covered == 0u) {
                     first = ~key.x;
                     second = first;
-                    any_covered = true;
                 }
-                shows_second[k] = ~key.x != first;
-                second = select(second, ~key.x, shows_second[k]);
+                covered |= 1u << k;
+                let other = ~key.x != first;
+                shows_second |= select(0u, 1u << k, other);
+                second = select(second, ~key.x, other);
             }
         }
     }
@@ -245,8 +246,8 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         t1 = load_triangle(second);     // the loads are skipped in lanes of one-triangle blocks
     }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
-        if (covered[k]) {
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, shows_second[k]));
+        if ((covered & (1u << k)) != 0u) {
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u));
         }
     }
 }
