@@ -126,6 +126,29 @@ def test_both_visibility_paths_are_byte_identical(renderer, renderer32):
     assert np.array_equal(a.triangle_id, b.triangle_id)
 
 
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_a_single_instance_shades_as_one_of_several(renderer, shading):
+    """A scene with one mesh node is shaded by a variant that takes instance 0 for every
+    pixel (SINGLE_INSTANCE); adding a second node out of view (a different material, so
+    the instance index matters) must not change a byte of the first node's pixels."""
+    sphere = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3))
+    material = wr.Material(color=(0.8, 0.3, 0.2), shading=shading, ks=0.6)
+    cam = wr.Camera.look_at(eye=(0, 1, 4), target=(0, 0, 0), width=96, height=80)
+    frames = []
+    for extra in (False, True):
+        scene = wr.Scene()
+        if extra:   # behind the camera, first, so the visible sphere is instance 1
+            scene.add(sphere, material=wr.Material(color=(0.1, 0.9, 0.1)), transform=wr.translate(0, 0, 9))
+        scene.add(sphere, material=material, transform=wr.rotate_y(20))
+        scene.add(wr.DirectionalLight(direction=(-1, -2, -1)))
+        scene.add(wr.PointLight(position=(1, 2, 2), intensity=4))
+        frames.append(renderer.render(scene, cam, outputs=ALL))
+    one, two = frames
+    assert (one.instance_id >= 0).mean() > 0.15 and set(np.unique(two.instance_id)) == {-1, 1}
+    for name in ("color", "color_linear", "depth", "normal", "triangle_id"):
+        assert getattr(one, name).tobytes() == getattr(two, name).tobytes(), name
+
+
 def test_two_renders_are_byte_identical(renderer):
     scene, cam = demo_like_scene()
     a = renderer.render(scene, cam, outputs=ALL)

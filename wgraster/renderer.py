@@ -458,7 +458,8 @@ class Renderer:
                 ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in scene.lights)
                  else set()) |
                 ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
-                ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
+                ({"DETAIL"} if any(m.uses_textures for m in mats) else set()) |
+                ({"SINGLE_INSTANCE"} if len(mats) == 1 else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
                                gouraud, maps, features, self._num_generated, self.occlusion_culling,
                                self.cluster_culling)

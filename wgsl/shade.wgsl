@@ -85,7 +85,11 @@ struct Tri {
 fn load_triangle(tri: u32) -> Tri {
     var t: Tri;
     t.f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);
+#ifdef SINGLE_INSTANCE
+    let inst = 0u;      // the same for every lane: its loads below are made once per SIMD group
+#else
     let inst = vert_instance[t.f.x];
+#endif
     t.mi = instances[inst].material;
     t.shading = materials[t.mi].shading;
     // two vec4 loads per vertex: position and clip x, normal and clip y; clip w (what the
