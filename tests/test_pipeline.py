@@ -158,10 +158,11 @@ def test_two_renders_are_byte_identical(renderer):
 
 
 def test_outputs_read_in_place_and_through_staging_are_byte_identical(renderer):
-    """On a CPU adapter the output buffers are mapped and read in place (no staging copy);
-    a renderer made to read them through a staging buffer, as on a GPU, returns the same
-    bytes for every output."""
-    if renderer.info.adapter_type == "CPU":
+    """On a CPU adapter that has mappable-primary-buffers (lavapipe does) the output buffers
+    are mapped and read in place, with no staging copy; a renderer made to read them through
+    a staging buffer, as on a GPU, returns the same bytes for every output. (On a GPU both
+    renderers read through staging, so this only checks that they agree.)"""
+    if renderer.info.adapter_type == "CPU" and wr.device.MAPPABLE in renderer.info.features:
         assert renderer.info.direct_reads
     scene, cam = demo_like_scene()
     a = renderer.render(scene, cam, outputs=ALL)
@@ -386,6 +387,45 @@ def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
     for k in (1, 2):
         assert np.array_equal(lit[0].color_linear[big_only], lit[k].color_linear[big_only])
     assert np.array_equal(lit[1].color_linear[5, 13], lit[2].color_linear[5, 13])
+
+
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
+    """A coherent block's two triangles may differ in everything shade reads: here a tiny
+    triangle of a second node (its own material: flat shading, double-sided, another colour
+    and specular) in front of a Phong-shaded, single-sided big one. Its pixel and the
+    block's other pixels must shade byte for byte as when a third triangle puts the block
+    on the pixel list."""
+    big = soup_scene(np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])).nodes[0].mesh
+
+    def tiny(x: int, y: int) -> wr.Mesh:
+        """A one-pixel triangle around pixel (x, y) of a 64 x 16 image, nearer than big,
+        wound clockwise (seen from behind: double-sided lighting flips its normal)."""
+        cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
+        v = np.array([[cx - 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1]])
+        return wr.Mesh.from_arrays(v, np.array([[0, 1, 2]]))
+
+    renderer = request.getfixturevalue(which)
+    frames, lists = [], []
+    for extra in (False, True):
+        scene = wr.Scene()
+        scene.add(big, material=wr.Material(color=(0.8, 0.3, 0.2), shading="phong", ks=0.5))
+        scene.add(tiny(13, 5), material=wr.Material(color=(0.1, 0.3, 0.9), shading="flat", ks=0.9,
+                                                    specular=(0.2, 1.0, 0.2), double_sided=True))
+        if extra:
+            scene.add(tiny(10, 5), material=wr.Material(color=(0.9, 0.9, 0.1), double_sided=True))
+        scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
+        frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
+        lists.append(shade_lists(renderer))
+    assert lists == [(0, 128), (1, 127)]
+    two, three = frames
+    assert two.instance_id[5, 13] == 1 and three.instance_id[5, 10] == 2
+    assert not np.array_equal(two.color[5, 13], two.color[5, 12])
+    same = np.ones((16, 64), bool)
+    same[5, 10] = False
+    for name in ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id"):
+        a, b = getattr(two, name)[same], getattr(three, name)[same]
+        assert a.tobytes() == b.tobytes(), name
 
 
 def test_clip_list_overflow_grows_and_reruns():

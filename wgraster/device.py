@@ -88,6 +88,7 @@ def open_device(
     ``vis64=None`` uses 64-bit atomics when the adapter has them; ``False`` forces the
     32-bit two-phase path (tests compare the two).
     """
+    info = adapter.info
     has64 = INT64_ATOMICS in adapter.features
     if vis64 is None:
         vis64 = has64
@@ -101,7 +102,7 @@ def open_device(
         features.append(TIMESTAMPS)
     # On a CPU adapter every buffer is host memory, so mapping the outputs themselves saves
     # the copy through a staging buffer; on a GPU such buffers would live in slow memory.
-    direct_reads = adapter.info.get("adapter_type") == "CPU" and MAPPABLE in adapter.features
+    direct_reads = info.get("adapter_type") == "CPU" and MAPPABLE in adapter.features
     if direct_reads:
         features.append(MAPPABLE)
     lim = adapter.limits
@@ -113,7 +114,6 @@ def open_device(
     device = adapter.request_device_sync(
         label="wgraster", required_features=features, required_limits=limits
     )
-    info = adapter.info
     return device, DeviceInfo(
         name=info.get("device", "?"),
         adapter_type=info.get("adapter_type", "?"),

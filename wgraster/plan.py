@@ -172,19 +172,21 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
 def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
                vis64: bool, outputs: frozenset[str], gouraud: bool,
                shadows: list[ShadowMap], features: frozenset[str], generated: int,
-               occlusion_culling: bool = True, cluster_culling: bool = True) -> list[Step]:
+               occlusion_culling: bool = True, cluster_culling: bool = True,
+               single_instance: bool = False) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
     ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics).
-    ``features``: shading features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
-    ``SPOT_LIGHTS``, ``DETAIL``, and ``SINGLE_INSTANCE`` when one mesh node is drawn, so
-    that shade's instance and material loads are the same for every lane); shading passes
-    are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
+    ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
+    ``SPOT_LIGHTS``, ``DETAIL``); shading
+    passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
     ``generated``: vertices the tessellate pass computes (geometric displacement) first.
     ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
     ``cluster_culling``: clusters of triangles that face away from the camera or lie outside
-    the view are not set up."""
+    the view are not set up.
+    ``single_instance``: the scene draws one mesh node, so shade is compiled with
+    ``SINGLE_INSTANCE`` (instance 0 everywhere: its loads have one index for every lane)."""
     binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
     culling = frozenset() if cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
     lighting = features | ({"SHADOWS"} if shadows else set())
@@ -227,7 +229,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     # coherent blocks one thread per block (COHERENT), the others one thread per pixel
     for variant, blocks, grid in ((frozenset({"COHERENT"}), "coherent_blocks", GRID_COHERENT),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
-        steps.append(Dispatch("shade", out_defines | lighting | variant, ((
+        instance = {"SINGLE_INSTANCE"} if single_instance else set()
+        steps.append(Dispatch("shade", out_defines | lighting | variant | instance, ((
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
             Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,

@@ -403,18 +403,22 @@ class Renderer:
                 enc.copy_buffer_to_buffer(self._buffers[name], 0, staging, off, self._buffers[name].size)
         dev.queue.submit([enc.finish()])
         t0 = time.perf_counter()
-        data = {}
+        data: dict[str, np.ndarray] = {}
         if staged:
             staging.map_sync(wgpu.MapMode.READ, 0, total)
-            raw = staging.read_mapped(0, total, copy=False)
-            data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
-                    for name, off in zip(staged, offsets, strict=True)}
-            staging.unmap()
+            try:
+                raw = staging.read_mapped(0, total, copy=False)
+                data = {name: np.frombuffer(raw, np.uint8, self._buffers[name].size, off).copy()
+                        for name, off in zip(staged, offsets, strict=True)}
+            finally:
+                staging.unmap()     # a buffer left mapped would fail every later submit
         for name in direct:
             b = self._buffers[name]
             b.map_sync(wgpu.MapMode.READ)
-            data[name] = np.frombuffer(b.read_mapped(copy=False), np.uint8).copy()
-            b.unmap()
+            try:
+                data[name] = np.frombuffer(b.read_mapped(copy=False), np.uint8).copy()
+            finally:
+                b.unmap()
         timings[PROFILED_WAIT if profile else WAIT] = (time.perf_counter() - t0) * 1e3
         if use_ts:
             ts = data.pop("timestamps").view(np.uint64)[: 2 * k].astype(np.int64)
@@ -458,11 +462,10 @@ class Renderer:
                 ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in scene.lights)
                  else set()) |
                 ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
-                ({"DETAIL"} if any(m.uses_textures for m in mats) else set()) |
-                ({"SINGLE_INSTANCE"} if len(mats) == 1 else set()))
+                ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
                                gouraud, maps, features, self._num_generated, self.occlusion_culling,
-                               self.cluster_culling)
+                               self.cluster_culling, single_instance=len(mats) == 1)
             data, timings = self._execute(steps, reads, profile)
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:

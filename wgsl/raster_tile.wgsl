@@ -28,7 +28,8 @@
 @group(0) @binding(8) var<storage, read> status: array<u32>;
 
 const STRIP: i32 = 4;       // rows per strip; a column (TILE = 16 rows) is four strips
-const NEXT_STRIP: vec2i = vec2i(0, STRIP * 256);
+const NEXT_STRIP: vec2i = vec2i(0, STRIP * i32(SUBPIXEL));
+const_assert TILE == 4u * u32(STRIP);   // main writes the column's four strips out
 
 // A triangle at the strip's 4 pixels: inside (all biased edges >= 0) and the unbiased edge
 // values e1 = edge(v2, v0), e2 = edge(v0, v1) that give the depth.

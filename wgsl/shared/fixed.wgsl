@@ -20,7 +20,7 @@ fn edge(a: vec2i, b: vec2i, p: vec2i) -> i64 {
 }
 
 // The same edge function in 32 bits: exact when |b - a| and |p - a| are below 2^15 in
-// every coordinate (a triangle narrower than 128 px, p inside its bbox).
+// every coordinate (a triangle within NARROW_EXTENT, p at most 16 rows off its bbox).
 fn edge32(a: vec2i, b: vec2i, p: vec2i) -> i32 {
     return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
 }

@@ -153,4 +153,4 @@ const FAIL_RECORDS: u32 = 1u;
 const FAIL_LIST: u32 = 2u;
 const FAIL_CLIP: u32 = 4u;
 
-const TILE: u32 = 16u;               // tile edge in pixels (raster_tile workgroup is TILE x TILE)
+const TILE: u32 = 16u;               // tile edge in pixels (raster_tile: one thread per column)

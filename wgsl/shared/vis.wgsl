@@ -1,9 +1,11 @@
 // The visibility buffer: per pixel, the nearest fragment as (depth, triangle id). Both are
 // stored inverted (~depth bits, ~id) so that a zero-filled buffer is "background" and
-// atomicMax keeps the nearest fragment, ties going to the lowest triangle id.
+// atomicMax keeps the nearest fragment, ties going to the lowest triangle id (vis_write;
+// raster_tile, whose pixels have one writer per dispatch, compares and stores instead:
+// vis_write_owned).
 //
-// DEPTH_ONLY (shadow maps): 32-bit atomicMax of ~depth only.
-// VIS64: one 64-bit atomicMax of (~depth << 32 | ~id).
+// DEPTH_ONLY (shadow maps): 32-bit ~depth only.
+// VIS64: one 64-bit word (~depth << 32 | ~id).
 // otherwise: two 32-bit words per pixel, [2p] = ~id, [2p + 1] = ~depth, written in two
 // phases over the whole frame: PHASE_DEPTH keeps the nearest depth, then PHASE_ID keeps
 // the lowest id among fragments at exactly that depth. Same bytes as VIS64.
