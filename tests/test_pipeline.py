@@ -188,6 +188,33 @@ def test_second_render_compiles_and_uploads_nothing(renderer):
     assert renderer.uploads == uploads
 
 
+def test_nodes_moved_between_frames_are_drawn_where_they_are(renderer):
+    """The renderer re-packs the instances only when a node's transform, material slot or
+    place changes: moving a node, then giving it a broken transform, then fixing it, each
+    frame must show (or reject) the scene as it is then, as a fresh renderer does."""
+    sphere = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=2))
+    scene = wr.Scene()
+    left = scene.add(sphere, material=wr.Material(color=(0.9, 0.2, 0.2)), transform=wr.translate(-1.2, 0, 0))
+    scene.add(sphere, material=wr.Material(color=(0.2, 0.2, 0.9)), transform=wr.translate(1.2, 0, 0))
+    scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
+    cam = wr.Camera.look_at(eye=(0, 0, 6), target=(0, 0, 0), width=96, height=64)
+    first = renderer.render(scene, cam, outputs=ALL)
+    left.transform = wr.translate(-1.2, 0.8, 0)
+    moved = renderer.render(scene, cam, outputs=ALL)
+    with wr.Renderer() as fresh:
+        want = fresh.render(scene, cam, outputs=ALL)
+    assert not np.array_equal(first.instance_id, moved.instance_id)
+    for name in ALL:
+        assert getattr(moved, name).tobytes() == getattr(want, name).tobytes(), name
+    left.transform = np.full((4, 4), np.nan)
+    with pytest.raises(ValueError, match="non-finite or singular"):
+        renderer.render(scene, cam)
+    left.transform = wr.translate(-1.2, 0, 0)
+    again = renderer.render(scene, cam, outputs=ALL)
+    for name in ALL:
+        assert getattr(again, name).tobytes() == getattr(first, name).tobytes(), name
+
+
 def test_scene_graph_composes_parent_transforms(renderer):
     scene = wr.Scene()
     commode = scene.group(transform=wr.translate(1, 0, 0) @ wr.rotate_y(90))

@@ -82,6 +82,9 @@ class Renderer:
         self._bind_groups: dict = {}
         self._geometry_key: tuple | None = None
         self._texture_key: tuple | None = None
+        # what the instances buffer was packed from: most frames of a scene move only the
+        # camera, and packing checks and inverts every node's matrix (ms for 64 nodes)
+        self._instance_key: tuple | None = None
         self._num_vertices = 0
         self._num_triangles = 0
         self._num_generated = 0
@@ -105,6 +108,7 @@ class Renderer:
         self._bind_groups.clear()
         self._geometry_key = None
         self._texture_key = None
+        self._instance_key = None
 
     @property
     def gpu_bytes(self) -> int:
@@ -213,14 +217,9 @@ class Renderer:
                 mat_index[id(n.material)] = len(materials)
                 materials.append(n.material)
             mats.append(mat_index[id(n.material)])
-            m = n.world_transform()
-            if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:3, :3])) < 1e-300:
-                raise ValueError(f"node {n.name or '?'} has a non-finite or singular transform")
-            if not np.allclose(m[3], (0, 0, 0, 1)):
-                raise ValueError(f"node {n.name or '?'} has a projective transform; only affine ones are supported")
             if n.mesh.uvs is None and n.material.uses_textures:
                 raise ValueError(f"node {n.name or '?'}: its material has texture maps but the mesh has no uvs")
-            models.append(m)
+            models.append(n.world_transform())
         def frame_words(cam: Camera) -> np.ndarray:
             return pk.pack_frame(cam, scene.lights, scene.background, self.small_dim,
                                  self.record_capacity, self.list_capacity, self._num_vertices,
@@ -232,10 +231,20 @@ class Renderer:
             [pk.pack_view_planes(c) for c in [camera] + [v.camera for v in views]]))
         self._upload("chunk", pk.pack_chunks(chunks))
         levels = [self._tess_level(n) for _, n in nodes]
-        cells = [max(lv, 1) ** 2 for lv in levels]
-        cone = [0.0 if lv or n.material.double_sided else similarity_scale(m)
-                for (_, n), m, lv in zip(nodes, models, levels, strict=True)]
-        self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells, cone))
+        # (the instances buffer is written only here; close() forgets the key)
+        instance_key = (tuple(m.tobytes() for m in models), tuple(mats), tuple(tri_offsets),
+                        tuple(i for i, _ in nodes), tuple(levels), tuple(n.material.double_sided for _, n in nodes))
+        if instance_key != self._instance_key:
+            for (_, n), m in zip(nodes, models, strict=True):
+                if not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:3, :3])) < 1e-300:
+                    raise ValueError(f"node {n.name or '?'} has a non-finite or singular transform")
+                if not np.allclose(m[3], (0, 0, 0, 1)):
+                    raise ValueError(f"node {n.name or '?'} has a projective transform; only affine ones are supported")
+            cells = [max(lv, 1) ** 2 for lv in levels]
+            cone = [0.0 if lv or n.material.double_sided else similarity_scale(m)
+                    for (_, n), m, lv in zip(nodes, models, levels, strict=True)]
+            self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells, cone))
+            self._instance_key = instance_key
         textures = list({id(t): t for m in materials for t in m.maps if t is not None}.values())
         key = tuple(t.version for t in textures)
         if key != self._texture_key:
