@@ -185,11 +185,13 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
     ``cluster_culling``: clusters of triangles that face away from the camera or lie outside
     the view are not set up.
-    ``single_instance``: the scene draws one mesh node, so shade is compiled with
-    ``SINGLE_INSTANCE`` (instance 0 everywhere: its loads have one index for every lane)."""
+    ``single_instance``: the scene draws one mesh node, so transform and shade are compiled
+    with ``SINGLE_INSTANCE`` (instance 0 everywhere: its loads have one index for every
+    lane)."""
     binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
     culling = frozenset() if cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
     lighting = features | ({"SHADOWS"} if shadows else set())
+    instance = frozenset({"SINGLE_INSTANCE"}) if single_instance else frozenset()
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if shadows:
         steps.append(Clear("shadow_maps"))
@@ -199,10 +201,10 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             Bind("instances"), Bind("materials"), Bind("textures"), Bind("texels"), Bind("positions"),
             Bind("normals"), Bind("uvs")),), linear_grid(generated)))
     if num_vertices:
-        steps.append(_transform(Bind("frame"), "clip", frozenset(), num_vertices, "transform"))
+        steps.append(_transform(Bind("frame"), "clip", instance, num_vertices, "transform"))
         for k, sm in enumerate(shadows):
             frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
-            steps.append(_transform(frame, "shadow_clip", frozenset({"CLIP_ONLY"}), num_vertices,
+            steps.append(_transform(frame, "shadow_clip", instance | {"CLIP_ONLY"}, num_vertices,
                                     "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
             steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
@@ -229,7 +231,6 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     # coherent blocks one thread per block (COHERENT), the others one thread per pixel
     for variant, blocks, grid in ((frozenset({"COHERENT"}), "coherent_blocks", GRID_COHERENT),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
-        instance = {"SINGLE_INSTANCE"} if single_instance else set()
         steps.append(Dispatch("shade", out_defines | lighting | variant | instance, ((
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),

@@ -2,7 +2,7 @@
 // Reads: positions, normals (model space), vert_instance, instances, frame.
 // Writes: clip (WebGPU clip space); world_pos (xyz, clip x) and world_normal (unit xyz,
 // clip y), so that shade reads a vertex with two vec4 loads (and computes clip w itself);
-// with CLIP_ONLY (a shadow view) only clip.
+// with CLIP_ONLY (a shadow view) only clip. SINGLE_INSTANCE: the scene has one mesh node.
 #import types
 #import dispatch
 
@@ -21,7 +21,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     if (v >= frame.num_vertices) {
         return;
     }
+#ifdef SINGLE_INSTANCE
+    let inst = 0u;      // one mesh node: the matrix loads have one index for every lane
+#else
     let inst = vert_instance[v];
+#endif
     let w = instances[inst].model * vec4f(positions[v].xyz, 1.0);
     let c = frame.view_proj * vec4f(w.xyz, 1.0);
     clip[v] = c;
