@@ -349,10 +349,11 @@ def shade_lists(renderer) -> tuple[int, int]:
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 @pytest.mark.parametrize("size", [(37, 29), (64, 8), (48, 24), (3, 5)])
 def test_every_pixel_gets_its_outputs_from_background_or_shade(request, which, size):
-    """background writes the background and lists the 8-pixel row blocks holding geometry;
-    shade overwrites the covered pixels. At widths that are a multiple of 8 (blocks read and
-    written with vec4 loads and stores) and at others, with blocks that are partly covered,
-    fully covered and empty, every pixel has the right outputs: background
+    """background lists the 8-pixel row blocks holding geometry and writes the background
+    outputs of the others; shade writes every pixel of the listed blocks. At widths that are
+    a multiple of 8 (blocks read and written with vec4 loads and stores) and at others, with
+    blocks that are partly covered, fully covered and empty, every pixel has the right
+    outputs: background
     values where empty, and where covered the triangle's id, its depth and, flat shaded at
     constant depth, one colour per triangle."""
     renderer = request.getfixturevalue(which)

@@ -1,13 +1,13 @@
-// background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). Writes the
-// background outputs of all its pixels (shade then overwrites the covered ones) and, when
-// any pixel of the block holds geometry, appends the block to one of shade's two lists,
-// growing that list's indirect grid: the coherent list when its covered pixels show at most
-// two triangles, else the pixel list.
+// background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). A block that
+// holds any geometry goes on one of shade's two lists, growing that list's indirect grid
+// (the coherent list when its covered pixels show at most two triangles, else the pixel
+// list), and shade writes all of its pixels; an empty block gets the background outputs
+// here.
 // With ALIGNED_ROWS (image width a multiple of SHADE_BLOCK, so a block starts on a multiple
 // of 8 pixels) a block is read as 4 vec4 loads and written as 2 vec4 stores per 32-bit
 // output: on a CPU backend each load or store instruction costs about the same whatever
 // its width, and this pass touches every pixel.
-// Reads: frame, vis. Writes: out_color and the requested AOVs, pixel_blocks,
+// Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks,
 //        coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch (the
 //        shade_grid buffer, named for grow_grid: the two grids and list lengths at
 //        GRID_PIXELS and GRID_COHERENT).
@@ -66,8 +66,7 @@ fn write_background(p0: u32, count: u32) {
 #endif
 #else
     for (var p = p0; p < p0 + count; p++) {
-        out_color[p] = frame.background;
-        write_aovs(p, linear, inf, vec3f(0.0), vec2i(-1, -1));
+        write_pixel(p, false, 0u, vec4f(0.0), 0.0, vec3f(0.0), vec2i(0));
     }
 #endif
 }
@@ -127,8 +126,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         see(&seen, vis[p]);
     }
 #endif
-    write_background(p0, count);
     if (seen.covered) {
-        list_block(b, seen.few);
+        list_block(b, seen.few);    // shade writes all of the block's pixels
+    } else {
+        write_background(p0, count);
     }
 }

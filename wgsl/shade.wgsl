@@ -19,8 +19,9 @@
 // Writes: out_color (sRGB rgba8) always; with OUT_LINEAR out_linear (linear rgba f32),
 //         OUT_DEPTH out_depth (camera-space z, +inf background), OUT_NORMAL out_normal
 //         (world-space unit normal, 0 background), OUT_IDS out_ids (triangle id within its
-//         mesh, node index; -1 background), for covered pixels (background writes the
-//         others). Unrequested outputs are bound but not written.
+//         mesh, node index; -1 background), for every pixel of the listed blocks (the
+//         background's outputs where uncovered; background writes the empty blocks).
+//         Unrequested outputs are bound but not written.
 #import types
 #import dispatch
 #import color
@@ -118,8 +119,9 @@ fn load_triangle(tri: u32) -> Tri {
     return t;
 }
 
-// Shade pixel p at gid, covered by triangle t.
-fn shade_pixel(p: u32, gid: vec2u, t: Tri) {
+// Shade pixel p at gid, covered by triangle t (or write the background's outputs there where
+// `covered` is false: the arithmetic runs either way on a SIMD backend).
+fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
     let f = t.f;
     let p0 = t.p0;
     let p1 = t.p1;
@@ -183,8 +185,8 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri) {
         radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +
                    b.z * vertex_color[2u * f.z + side].rgb;
     }
-    out_color[p] = pack4x8unorm(vec4f(linear_to_srgb(radiance), 1.0));
-    write_aovs(p, vec4f(radiance, 1.0), -(frame.view * vec4f(pos, 1.0)).z, n, t.ids);
+    write_pixel(p, covered, pack4x8unorm(vec4f(linear_to_srgb(radiance), 1.0)), vec4f(radiance, 1.0),
+                -(frame.view * vec4f(pos, 1.0)).z, n, t.ids);
 }
 
 // thread -> entry of background's list (1 + block index), 0 past the list's end (the grid
@@ -250,8 +252,9 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         t1 = load_triangle(second);     // the loads are skipped in lanes of one-triangle blocks
     }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
-        if ((covered & (1u << k)) != 0u) {
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u));
+        if (x0 + k < frame.size.x) {
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u),
+                        (covered & (1u << k)) != 0u);
         }
     }
 }
@@ -271,8 +274,9 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     let p = gid.y * frame.size.x + gid.x;
     let key = vis[p];
     if (key.y == 0u) {
-        return;     // background wrote it
+        write_pixel(p, false, 0u, vec4f(0.0), 0.0, vec3f(0.0), vec2i(0));
+        return;
     }
-    shade_pixel(p, gid, load_triangle(~key.x));
+    shade_pixel(p, gid, load_triangle(~key.x), true);
 }
 #endif

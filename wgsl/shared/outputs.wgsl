@@ -26,6 +26,17 @@ const GRID_COHERENT: u32 = 4u;
 
 // Not in background's ALIGNED_ROWS variant, which declares the outputs as vec4 arrays.
 #ifndef ALIGNED_ROWS
+// The outputs of pixel p: colour (packed sRGB) and the AOVs, or the background's where
+// `covered` is false (colour frame.background, linear background, depth +inf, normal 0,
+// ids -1): one store per output either way.
+fn write_pixel(p: u32, covered: bool, color: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
+    let bg = unpack4x8unorm(frame.background);
+    out_color[p] = select(frame.background, color, covered);
+    write_aovs(p, select(vec4f(srgb_to_linear(bg.rgb), bg.a), linear, covered),
+               select(bitcast<f32>(0x7f800000u), depth, covered), select(vec3f(0.0), n, covered),
+               select(vec2i(-1), ids, covered));
+}
+
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
 #ifdef OUT_LINEAR
     out_linear[p] = linear;
