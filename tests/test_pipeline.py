@@ -456,6 +456,43 @@ def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
         assert a.tobytes() == b.tobytes(), name
 
 
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which):
+    """A coherent block's thread shades its pixels one after another: the relief hit (and
+    its self-shadowing) of a relief-mapped pixel must not carry over to the next pixel of
+    the block when that one shows a plain triangle. Tiny plain triangles sit in blocks of a
+    big relief-mapped triangle lit at a grazing angle; they must shade as they do when a third
+    triangle puts each block on the pixel list (one thread per pixel)."""
+    rng = np.random.default_rng(3)
+    hmap = rng.uniform(0, 1, (32, 32)).astype(np.float32)
+    big_v = np.array([[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.5]])
+    big = wr.Mesh.from_arrays(big_v, np.array([[0, 1, 2]]), uvs=(big_v[:, :2] + 3) / 6 * 8)
+    relief = wr.Material(color=(0.7, 0.6, 0.5), shading="phong", double_sided=True,
+                         displacement_map=wr.Texture(hmap, srgb=False), displacement_scale=0.3,
+                         relief_shadow_steps=16)
+
+    def tiny(x: int, y: int) -> np.ndarray:
+        cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
+        return np.array([[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]])
+
+    spots = [(8 * b + 5, 2 + b % 12) for b in range(8)]     # pixel 5 of block b, rows 2..9
+    renderer = request.getfixturevalue(which)
+    frames, lists = [], []
+    for extra in (False, True):
+        tris = [tiny(x, y) for x, y in spots] + ([tiny(x - 3, y) for x, y in spots] if extra else [])
+        scene = wr.Scene()
+        scene.add(big, material=relief)
+        scene.add(wr.Mesh.from_arrays(np.concatenate(tris), np.arange(3 * len(tris)).reshape(-1, 3)),
+                  material=wr.Material(color=(0.2, 0.8, 0.3), double_sided=True))
+        scene.add(wr.DirectionalLight(direction=(1, 0.3, -0.4), intensity=2.0))
+        frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
+        lists.append(shade_lists(renderer))
+    assert lists == [(0, 128), (8, 120)]
+    assert all(frames[0].instance_id[y, x] == 1 for x, y in spots)
+    for x, y in spots:
+        assert frames[0].color_linear[y, x].tobytes() == frames[1].color_linear[y, x].tobytes(), (x, y)
+
+
 def test_clip_list_overflow_grows_and_reruns():
     """Thousands of triangles crossing the near plane overflow the initial clip list: the
     renderer must grow it and re-run, and the result must match the reference (float64

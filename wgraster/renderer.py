@@ -232,7 +232,7 @@ class Renderer:
         self._upload("chunk", pk.pack_chunks(chunks))
         levels = [self._tess_level(n) for _, n in nodes]
         # (the instances buffer is written only here; close() forgets the key)
-        instance_key = (tuple(m.tobytes() for m in models), tuple(mats), tuple(tri_offsets),
+        instance_key = (tuple(np.asarray(m, np.float64).tobytes() for m in models), tuple(mats), tuple(tri_offsets),
                         tuple(i for i, _ in nodes), tuple(levels), tuple(n.material.double_sided for _, n in nodes))
         if instance_key != self._instance_key:
             for (_, n), m in zip(nodes, models, strict=True):

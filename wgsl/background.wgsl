@@ -40,10 +40,10 @@
 // The background outputs: colour, infinite depth, zero normal, ids -1, written to the
 // pixels [p0, p0 + count) of one row block.
 fn write_background(p0: u32, count: u32) {
+#ifdef ALIGNED_ROWS
     let bg = unpack4x8unorm(frame.background);
     let linear = vec4f(srgb_to_linear(bg.rgb), bg.a);
     let inf = bitcast<f32>(0x7f800000u);
-#ifdef ALIGNED_ROWS
     for (var k = 0u; k < SHADE_BLOCK / 4u; k++) {
         out_color[p0 / 4u + k] = vec4u(frame.background);
 #ifdef OUT_DEPTH

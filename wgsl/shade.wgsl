@@ -122,6 +122,9 @@ fn load_triangle(tri: u32) -> Tri {
 // Shade pixel p at gid, covered by triangle t (or write the background's outputs there where
 // `covered` is false: the arithmetic runs either way on a SIMD backend).
 fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
+#ifdef DETAIL
+    relief.enabled = 0u;    // a relief hit of the block's previous pixel is not this one's
+#endif
     let f = t.f;
     let p0 = t.p0;
     let p1 = t.p1;
@@ -213,7 +216,8 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
 }
 
 // Coherent blocks (covered pixels show at most two triangles): one thread per block, which
-// gathers each triangle once and shades each covered pixel.
+// gathers each triangle once and writes each pixel of the block (shaded where covered, the
+// background's outputs elsewhere).
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {

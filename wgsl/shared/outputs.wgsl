@@ -4,7 +4,8 @@
 
 // Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold
 // any geometry, and shade runs over those blocks only (a CPU backend runs every instruction
-// of a SIMD group, so pixels of the background would pay for all of shading). Blocks whose
+// of a SIMD group, so pixels of the background would pay for all of shading; uncovered
+// pixels inside a listed block do, and get the background's outputs). Blocks whose
 // covered pixels show at most two triangles go on the coherent list, shaded one thread per
 // block with each triangle gathered once (the COHERENT variant of shade); the others are
 // shaded one thread per pixel.

@@ -80,7 +80,7 @@ fn sample_texture(index: i32, uv: vec2f, duvdx: vec2f, duvdy: vec2f) -> vec4f {
         return sample_bilinear(t, 0u, uv);
     }
     let lod = mip_lod(t, duvdx, duvdy);
-    let l0 = u32(floor(lod));
+    let l0 = min(u32(floor(lod)), t.mode.z - 1u);    // NaN-safe: level_offset loops l0 times
     let l1 = min(l0 + 1u, t.mode.z - 1u);
     return mix(sample_bilinear(t, l0, uv), sample_bilinear(t, l1, uv), lod - floor(lod));
 }
