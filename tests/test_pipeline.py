@@ -382,6 +382,14 @@ def test_every_pixel_gets_its_outputs_from_background_or_shade(request, which, s
     assert sum(shade_lists(renderer)) > 0
 
 
+def tiny_triangle(x: int, y: int, clockwise: bool = False) -> np.ndarray:
+    """A one-pixel triangle (3 x (x, y, z)) around pixel (x, y) of a 64 x 16 NDC-camera
+    image at depth 0.1, in front of the big triangles of the block tests."""
+    cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
+    v = np.array([[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]])
+    return v[[0, 2, 1]] if clockwise else v
+
+
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
     """background puts an 8-pixel block whose covered pixels show at most two triangles on
@@ -391,14 +399,10 @@ def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
     other pixels, or the first tiny triangle's, are shaded."""
     big = np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])
 
-    def tiny(x: int, y: int) -> np.ndarray:
-        """A one-pixel triangle around pixel (x, y) of a 64 x 16 image, nearer than big."""
-        cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
-        return np.array([[[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]]])
-
     renderer = request.getfixturevalue(which)
     lit, lists = [], []
-    for tris in (big, np.concatenate([big, tiny(13, 5)]), np.concatenate([big, tiny(13, 5), tiny(10, 5)])):
+    for tris in (big, np.stack([big[0], tiny_triangle(13, 5)]),
+                 np.stack([big[0], tiny_triangle(13, 5), tiny_triangle(10, 5)])):
         scene = soup_scene(tris)
         scene.nodes[0].material.shading = "phong"
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
@@ -427,11 +431,8 @@ def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
     big = soup_scene(np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])).nodes[0].mesh
 
     def tiny(x: int, y: int) -> wr.Mesh:
-        """A one-pixel triangle around pixel (x, y) of a 64 x 16 image, nearer than big,
-        wound clockwise (seen from behind: double-sided lighting flips its normal)."""
-        cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
-        v = np.array([[cx - 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1]])
-        return wr.Mesh.from_arrays(v, np.array([[0, 1, 2]]))
+        """Wound clockwise: seen from behind, so double-sided lighting flips its normal."""
+        return wr.Mesh.from_arrays(tiny_triangle(x, y, clockwise=True), np.array([[0, 1, 2]]))
 
     renderer = request.getfixturevalue(which)
     frames, lists = [], []
@@ -471,15 +472,11 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
                          displacement_map=wr.Texture(hmap, srgb=False), displacement_scale=0.3,
                          relief_shadow_steps=16)
 
-    def tiny(x: int, y: int) -> np.ndarray:
-        cx, cy = ((x + 0.5) / 64) * 2 - 1, 1 - ((y + 0.5) / 16) * 2
-        return np.array([[cx - 0.02, cy - 0.05, 0.1], [cx + 0.02, cy - 0.05, 0.1], [cx, cy + 0.05, 0.1]])
-
     spots = [(8 * b + 5, 2 + b % 12) for b in range(8)]     # pixel 5 of block b, rows 2..9
     renderer = request.getfixturevalue(which)
     frames, lists = [], []
     for extra in (False, True):
-        tris = [tiny(x, y) for x, y in spots] + ([tiny(x - 3, y) for x, y in spots] if extra else [])
+        tris = [tiny_triangle(x, y) for x, y in spots] + ([tiny_triangle(x - 3, y) for x, y in spots] if extra else [])
         scene = wr.Scene()
         scene.add(big, material=relief)
         scene.add(wr.Mesh.from_arrays(np.concatenate(tris), np.arange(3 * len(tris)).reshape(-1, 3)),

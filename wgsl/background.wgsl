@@ -66,7 +66,7 @@ fn write_background(p0: u32, count: u32) {
 #endif
 #else
     for (var p = p0; p < p0 + count; p++) {
-        write_pixel(p, false, 0u, vec4f(0.0), 0.0, vec3f(0.0), vec2i(0));
+        write_background_pixel(p);
     }
 #endif
 }

@@ -1,8 +1,8 @@
 // bin_scatter: one thread per large-triangle record; appends the record index to the list
 // of every tile it overlaps (same test as the count in bin_count) unless the tile's occluder
 // hides it (tiles.wgsl; never with NO_OCCLUSION_CULLING): narrow triangles from the front
-// of the tile's list space, wide ones (64-bit edge functions) from its back. Order inside a tile is free: raster_tile
-// resolves by the (depth, id) key, which does not depend on order.
+// of the tile's list space, wide ones (64-bit edge functions) from its back. Order inside a
+// tile is free: raster_tile resolves by the (depth, id) key, which does not depend on order.
 // Reads: frame, records, tile_offset, tile_count, tile_occluder, status.
 // Writes: tile_fill, tile_wide (entries kept at the front / back), tile_list.
 #import types

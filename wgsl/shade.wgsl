@@ -278,7 +278,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     let p = gid.y * frame.size.x + gid.x;
     let key = vis[p];
     if (key.y == 0u) {
-        write_pixel(p, false, 0u, vec4f(0.0), 0.0, vec3f(0.0), vec2i(0));
+        write_background_pixel(p);
         return;
     }
     shade_pixel(p, gid, load_triangle(~key.x), true);

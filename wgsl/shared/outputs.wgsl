@@ -1,6 +1,7 @@
 // The optional outputs (AOVs) of a pixel, written by shade and by background (whose
-// ALIGNED_ROWS variant writes them as vec4s itself). Each is compiled in only when requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL,
-// OUT_IDS); the including pass declares out_linear, out_depth, out_normal and out_ids.
+// ALIGNED_ROWS variant writes them as vec4s itself). Each is compiled in only when
+// requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL, OUT_IDS); the including pass declares
+// out_linear, out_depth, out_normal and out_ids.
 
 // Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold
 // any geometry, and shade runs over those blocks only (a CPU backend runs every instruction
@@ -36,6 +37,11 @@ fn write_pixel(p: u32, covered: bool, color: u32, linear: vec4f, depth: f32, n: 
     write_aovs(p, select(vec4f(srgb_to_linear(bg.rgb), bg.a), linear, covered),
                select(bitcast<f32>(0x7f800000u), depth, covered), select(vec3f(0.0), n, covered),
                select(vec2i(-1), ids, covered));
+}
+
+// The background's outputs at pixel p.
+fn write_background_pixel(p: u32) {
+    write_pixel(p, false, 0u, vec4f(0.0), 0.0, vec3f(0.0), vec2i(0));
 }
 
 fn write_aovs(p: u32, linear: vec4f, depth: f32, n: vec3f, ids: vec2i) {
