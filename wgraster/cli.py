@@ -135,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sRGB r,g,b,a in [0, 1]")
     r.add_argument("--device", help="cpu, gpu, or part of the adapter name (default: $WGRASTER_DEVICE)")
     r.add_argument("--profile", action="store_true",
-                   help="print per-pass timings of a second, warm frame")
+                   help="print per-pass timings of a second, warm frame (that recomputes the "
+                        "world-space vertices, which frames of an unchanged scene skip)")
     sub.add_parser("info", help="show the Vulkan adapter and the visibility-buffer path")
     # `wgraster bench ...` goes to bench.main before this parser (listed here for --help)
     sub.add_parser("bench", help="benchmark against lavapipe's own raster pipeline")
@@ -226,6 +227,7 @@ def cmd_render(args) -> int:
     with Renderer(args.device) as r:
         if args.profile:    # a first frame compiles the pipelines and uploads the scene
             r.render(scene, cam, outputs=args.outputs)
+            r.invalidate()  # the profiled frame does all of a first frame's passes
         frame = r.render(scene, cam, outputs=args.outputs, profile=args.profile)
     frame.save(args.output)
     print(f"wrote {args.output} ({cam.width}x{cam.height}, {frame.meta['device']})")

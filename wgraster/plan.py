@@ -3,7 +3,7 @@
 The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Reading this
 file top to bottom is reading the pipeline:
 
-    [tessellate] -> transform -> [per shadow map: transform (clip only) -> raster (depth only)] ->
+    [tessellate] -> [transform] -> [per shadow map: raster (depth only)] ->
     [light_vertices] -> raster -> background (lists the row blocks with geometry, writes
     the background into the others) -> shade (every pixel of the listed blocks: a thread per
     block where its covered pixels show at most two triangles, else a thread per pixel)
@@ -12,7 +12,9 @@ file top to bottom is reading the pipeline:
     raster), clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
     of the large triangles), bin_scan, bin_scatter, raster_tile]
 
-Without 64-bit atomics the chunk loop runs twice (PHASE_DEPTH, then PHASE_ID).
+Without 64-bit atomics the chunk loop runs twice (PHASE_DEPTH, then PHASE_ID). Transform
+writes world-space vertices only (every raster view computes its clip coordinates from them),
+so it is left out of frames whose geometry and node transforms are those of the last frame.
 """
 
 from __future__ import annotations
@@ -109,13 +111,7 @@ class ShadowMap:
     offset: int
 
 
-def _transform(frame: Bind, clip: str, defines: frozenset[str], num_vertices: int, label: str) -> Dispatch:
-    return Dispatch("transform", defines, ((
-        frame, Bind("positions"), Bind("normals"), Bind("vert_instance"), Bind("instances"),
-        Bind("world_pos"), Bind("world_normal"), Bind(clip)),), linear_grid(num_vertices), label=label)
-
-
-def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
+def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
             label: str, binning: frozenset[str], culling: frozenset[str], view: int) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
     visibility target. Setup sizes the clip grid as it fills the clip list, setup and clip
@@ -141,13 +137,13 @@ def _raster(frame: Bind, clip: str, vis: Bind, defines: frozenset[str], chunks: 
             Clear("tile_wide"),
             Dispatch("setup", defines, ((
                 frame, chunk, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
-                Bind(clip), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch"),
+                Bind("world_pos"), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch"),
                 Bind("cluster_list")), (vis,)), indirect=("cluster_grid", 0), label=label + "setup"),
             # the clip pass grows bin_count's grid in `dispatch`, so it reads its own from a copy
             Copy("dispatch", 4 * DISPATCH_CLIP, "clip_grid", 0, 12),
             Dispatch("clip", defines, ((
                 frame, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
-                Bind(clip), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
+                Bind("world_pos"), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
                 (vis,)), indirect=("clip_grid", 0), label=label + "clip"),
             Dispatch("bin_count", binning, ((
                 frame, Bind("records"), Bind("tile_count"), Bind("tile_occluder"), Bind("status")),),
@@ -173,7 +169,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
                vis64: bool, outputs: frozenset[str], gouraud: bool,
                shadows: list[ShadowMap], features: frozenset[str], generated: int,
                occlusion_culling: bool = True, cluster_culling: bool = True,
-               single_instance: bool = False) -> list[Step]:
+               single_instance: bool = False, transform: bool = True) -> list[Step]:
     """Every step of one frame, in order. ``outputs`` names the output buffers to write
     (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
@@ -187,7 +183,10 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     the view are not set up.
     ``single_instance``: the scene draws one mesh node, so transform and shade are compiled
     with ``SINGLE_INSTANCE`` (instance 0 everywhere: its loads have one index for every
-    lane)."""
+    lane).
+    ``transform``: the world-space vertices must be (re)computed; false when their buffers
+    still hold this geometry under these node transforms (tessellated vertices are always
+    recomputed)."""
     binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
     culling = frozenset() if cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
     lighting = features | ({"SHADOWS"} if shadows else set())
@@ -200,14 +199,15 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             Bind("tess_params"), Bind("tess_rows"), Bind("tess_source"), Bind("vert_instance"),
             Bind("instances"), Bind("materials"), Bind("textures"), Bind("texels"), Bind("positions"),
             Bind("normals"), Bind("uvs")),), linear_grid(generated)))
+    if num_vertices and (transform or generated):
+        steps.append(Dispatch("transform", instance, ((
+            Bind("frame"), Bind("positions"), Bind("normals"), Bind("vert_instance"), Bind("instances"),
+            Bind("world_pos"), Bind("world_normal")),), linear_grid(num_vertices)))
     if num_vertices:
-        steps.append(_transform(Bind("frame"), "clip", instance, num_vertices, "transform"))
         for k, sm in enumerate(shadows):
             frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
-            steps.append(_transform(frame, "shadow_clip", instance | {"CLIP_ONLY"}, num_vertices,
-                                    "shadow transform"))
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
-            steps += _raster(frame, "shadow_clip", target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
+            steps += _raster(frame, target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
                              binning, culling, k + 1)
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((
@@ -217,7 +217,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             linear_grid(num_vertices)))
     phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
-        steps += _raster(Bind("frame"), "clip", Bind("vis"), defines, chunks, "", binning, culling, 0)
+        steps += _raster(Bind("frame"), Bind("vis"), defines, chunks, "", binning, culling, 0)
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [
@@ -236,7 +236,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
             Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
             *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
-            Bind(blocks)),), indirect=("shade_grid", 4 * grid)))
+            Bind(blocks), Bind("frame", 0, 64)),), indirect=("shade_grid", 4 * grid)))
     return steps
 
 

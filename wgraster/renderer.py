@@ -38,6 +38,7 @@ _OUT_BUFFERS = {
 MAX_CHUNK = 1 << 22    # triangles per setup chunk
 _STORAGE = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
 _UNIFORM = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+_FRAME = _UNIFORM | wgpu.BufferUsage.STORAGE     # shade reads its view_proj as storage too
 
 
 class Renderer:
@@ -85,6 +86,9 @@ class Renderer:
         # what the instances buffer was packed from: most frames of a scene move only the
         # camera, and packing checks and inverts every node's matrix (ms for 64 nodes)
         self._instance_key: tuple | None = None
+        # world_pos / world_normal no longer match the uploaded vertices and instances:
+        # transform runs in the next frame (frames that move only the camera skip it)
+        self._world_stale = True
         self._num_vertices = 0
         self._num_triangles = 0
         self._num_generated = 0
@@ -109,6 +113,13 @@ class Renderer:
         self._geometry_key = None
         self._texture_key = None
         self._instance_key = None
+        self._world_stale = True
+
+    def invalidate(self) -> None:
+        """Make the next frame recompute the world-space vertices (the transform pass), as the
+        first frame of a scene does. Frames skip it while the meshes and node transforms
+        are those of the last frame; this is for timing a whole frame."""
+        self._world_stale = True
 
     @property
     def gpu_bytes(self) -> int:
@@ -129,7 +140,8 @@ class Renderer:
 
     def _upload(self, name: str, data: np.ndarray, exact: bool = False) -> None:
         data = np.ascontiguousarray(data)
-        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames", "tess_params") else _STORAGE
+        usage = (_FRAME if name == "frame" else
+                 _UNIFORM if name in ("chunk", "shadow_frames", "tess_params") else _STORAGE)
         b = self._buffer(name, data.nbytes, usage, exact=exact)
         if data.nbytes:
             self.device.queue.write_buffer(b, 0, data)
@@ -195,8 +207,9 @@ class Renderer:
                            ("tess_source", np.concatenate(sources).astype(np.float32))):
             self._upload(name, data, exact=True)
         self._upload("tess_params", np.array([plain_v, gen_v, 0, 0], np.uint32))
-        for name in ("world_pos", "world_normal", "clip"):
+        for name in ("world_pos", "world_normal"):
             self._buffer(name, nv * 16, exact=True)
+        self._world_stale = True
         node_of = np.repeat([-1 if lv else i for i, lv in enumerate(levels)], counts)
         self._upload("clusters", cluster_bounds(pos[:, :3], faces, node_of), exact=True)
         self._geometry_key = key
@@ -245,6 +258,7 @@ class Renderer:
                     for (_, n), m, lv in zip(nodes, models, levels, strict=True)]
             self._upload("instances", pk.pack_instances(models, mats, tri_offsets, [i for i, _ in nodes], cells, cone))
             self._instance_key = instance_key
+            self._world_stale = True
         textures = list({id(t): t for m in materials for t in m.maps if t is not None}.values())
         key = tuple(t.version for t in textures)
         if key != self._texture_key:
@@ -265,9 +279,8 @@ class Renderer:
             self._upload("shadow_frames", np.concatenate([frame_words(v.camera) for v in views]))
             self._upload("shadow_views", pk.pack_shadow_views(views, [m.offset for m in maps]))
             self._buffer("shadow_maps", 4 * offset, exact=True)
-            self._buffer("shadow_clip", 16 * self._num_vertices, exact=True)
         else:
-            self._release("shadow_frames", "shadow_views", "shadow_maps", "shadow_clip")
+            self._release("shadow_frames", "shadow_views", "shadow_maps")
         return maps
 
     def _check_binding(self, what: str, nbytes: int) -> None:
@@ -314,7 +327,7 @@ class Renderer:
         for name in ("pixel_blocks", "coherent_blocks"):
             self._buffer(name, row_blocks(width, height) * 4, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos", "clusters",
-                     "world_normal", "clip", "uvs", "textures", "texels", "tess_rows",
+                     "world_normal", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):
             self._buffer(name, 16)
 
@@ -474,8 +487,10 @@ class Renderer:
                 ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
                                gouraud, maps, features, self._num_generated, self.occlusion_culling,
-                               self.cluster_culling, single_instance=len(mats) == 1)
+                               self.cluster_culling, single_instance=len(mats) == 1,
+                               transform=self._world_stale)
             data, timings = self._execute(steps, reads, profile)
+            self._world_stale = False
             status = data["status"].view(np.uint32)
             if status[pk.STATUS_NONFINITE]:
                 raise ValueError(

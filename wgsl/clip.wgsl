@@ -2,7 +2,8 @@
 // or the guard band (setup sizes this grid): Sutherland-Hodgman against those planes in
 // homogeneous space, then the resulting fan of triangles is emitted like setup's (same id
 // for every piece).
-// Reads: frame, faces, vert_instance, instances, materials, clip, clip_list, status.
+// Reads: frame, faces, vert_instance, instances, materials, world_pos (clip coordinates
+//        from to_clip, as in setup), clip_list, status.
 // Writes: vis (small pieces), records, status, dispatch (bin_count grid).
 #import types
 #import dispatch
@@ -17,7 +18,7 @@
 @group(0) @binding(2) var<storage, read> vert_instance: array<u32>;
 @group(0) @binding(3) var<storage, read> instances: array<Instance>;
 @group(0) @binding(4) var<storage, read> materials: array<Material>;
-@group(0) @binding(5) var<storage, read> clip: array<vec4f>;
+@group(0) @binding(5) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(6) var<storage, read_write> records: array<RasterTri>;
 @group(0) @binding(7) var<storage, read_write> status: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read> clip_list: array<u32>;
@@ -62,9 +63,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     }
     let t = clip_list[i];
     let tri = triangle_input(t);
-    poly[0] = clip[tri.f.x];
-    poly[1] = clip[tri.f.y];
-    poly[2] = clip[tri.f.z];
+    poly[0] = to_clip(world_pos[tri.f.x].xyz);
+    poly[1] = to_clip(world_pos[tri.f.y].xyz);
+    poly[2] = to_clip(world_pos[tri.f.z].xyz);
     var n = 3u;
     for (var k = 0u; k < NUM_CLIP_PLANES && n >= 3u; k++) {
         n = clip_poly(n, k);

@@ -4,7 +4,8 @@
 // rare triangle that crosses the near plane or the guard band, a place on the clip list for
 // the clip pass (kept out of this hot path: a SIMD backend would run its code for every
 // triangle).
-// Reads: frame, chunk, cluster_list, faces, vert_instance, instances, materials, clip.
+// Reads: frame, chunk, cluster_list, faces, vert_instance, instances, materials, world_pos
+//        (clip coordinates from to_clip).
 // Writes: vis (small triangles), records, clip_list, status, dispatch (clip and bin_count
 //         grids).
 #import types
@@ -21,7 +22,7 @@
 @group(0) @binding(3) var<storage, read> vert_instance: array<u32>;
 @group(0) @binding(4) var<storage, read> instances: array<Instance>;
 @group(0) @binding(5) var<storage, read> materials: array<Material>;
-@group(0) @binding(6) var<storage, read> clip: array<vec4f>;
+@group(0) @binding(6) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(7) var<storage, read_write> records: array<RasterTri>;
 @group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> clip_list: array<u32>;
@@ -40,9 +41,9 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     }
     let tri = triangle_input(t);
     let f = tri.f;
-    let c0 = clip[f.x];
-    let c1 = clip[f.y];
-    let c2 = clip[f.z];
+    let c0 = to_clip(world_pos[f.x].xyz);
+    let c1 = to_clip(world_pos[f.y].xyz);
+    let c2 = to_clip(world_pos[f.z].xyz);
     if (!(finite(c0) && finite(c1) && finite(c2))) {
         atomicAdd(&status[STATUS_NONFINITE], 1u);
         return;

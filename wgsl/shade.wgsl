@@ -8,8 +8,8 @@
 //   branch a lane takes, so the modes only choose the inputs): flat lights the face
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
-// Reads: frame, vis, faces, vert_instance, instances, materials, lights, world_pos and
-//        world_normal (with clip x and y in their w: transform.wgsl), vertex_color,
+// Reads: frame (and its view_proj as storage), vis, faces, vert_instance, instances, materials, lights, world_pos,
+//        world_normal, vertex_color,
 //        shadow_views, shadow_maps, uvs, textures, texels,
 //        blocks (coherent_blocks or pixel_blocks: 1 + block index per entry, 0 past the
 //        end; the grid comes from background).
@@ -53,6 +53,12 @@
 @group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(19) var<storage, read> texels: array<vec4f>;
 @group(0) @binding(20) var<storage, read> blocks: array<u32>;
+// frame.view_proj again, read as storage: lavapipe (Mesa 22.3) can inline uniform values
+// into a pass, and then recompiles it at every dispatch after the uniforms were rewritten,
+// keeping each copy; with the matrix read from the uniform, shade fell into that (measured:
+// ~3 ms and 0.4 MB more per dispatch, caught by test_memory). The same words and products
+// as the clip coordinates setup computed (to_clip, planes.wgsl).
+@group(0) @binding(21) var<storage, read> view_proj: mat4x4f;
 
 // Perspective-correct barycentrics of NDC point ndc: the point sum(b_i V_i) of the triangle's
 // plane that projects onto it, solved in homogeneous coordinates.
@@ -71,7 +77,7 @@ struct Tri {
     p0: vec3f,
     p1: vec3f,
     p2: vec3f,
-    c0: vec4f,              // clip x, y, w of the vertices (z unused)
+    c0: vec4f,              // clip coordinates of the vertices (z unused)
     c1: vec4f,
     c2: vec4f,
     n0: vec3f,              // world vertex normals (zero for flat shading)
@@ -93,8 +99,7 @@ fn load_triangle(tri: u32) -> Tri {
 #endif
     t.mi = instances[inst].material;
     t.shading = materials[t.mi].shading;
-    // two vec4 loads per vertex: position and clip x, normal and clip y; clip w (what the
-    // barycentrics need besides x and y) is computed as transform computed it
+    // two vec4 loads per vertex (position, normal); clip coordinates as setup computed them
     let a0 = world_pos[t.f.x];
     let a1 = world_pos[t.f.y];
     let a2 = world_pos[t.f.z];
@@ -104,9 +109,9 @@ fn load_triangle(tri: u32) -> Tri {
     t.p0 = a0.xyz;
     t.p1 = a1.xyz;
     t.p2 = a2.xyz;
-    t.c0 = vec4f(a0.w, b0.w, 0.0, (frame.view_proj * vec4f(a0.xyz, 1.0)).w);
-    t.c1 = vec4f(a1.w, b1.w, 0.0, (frame.view_proj * vec4f(a1.xyz, 1.0)).w);
-    t.c2 = vec4f(a2.w, b2.w, 0.0, (frame.view_proj * vec4f(a2.xyz, 1.0)).w);
+    t.c0 = view_proj * vec4f(a0.xyz, 1.0);
+    t.c1 = view_proj * vec4f(a1.xyz, 1.0);
+    t.c2 = view_proj * vec4f(a2.xyz, 1.0);
     if (t.shading != SHADING_FLAT) {
         t.n0 = b0.xyz;
         t.n1 = b1.xyz;

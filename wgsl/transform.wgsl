@@ -1,8 +1,11 @@
-// transform: model -> world -> clip for every vertex of the scene.
-// Reads: positions, normals (model space), vert_instance, instances, frame.
-// Writes: clip (WebGPU clip space); world_pos (xyz, clip x) and world_normal (unit xyz,
-// clip y), so that shade reads a vertex with two vec4 loads (and computes clip w itself);
-// with CLIP_ONLY (a shadow view) only clip. SINGLE_INSTANCE: the scene has one mesh node.
+// transform: model -> world for every vertex of the scene. Nothing here depends on a view:
+// setup, clip and shade compute clip coordinates from world_pos (to_clip, types.wgsl), so
+// the renderer runs this pass only when the geometry or a node's transform changed (or
+// tessellate rewrote the displaced vertices), not for frames that move only the camera, and
+// shadow views need no pass of their own.
+// Reads: positions, normals (model space), vert_instance, instances.
+// Writes: world_pos (xyz, w = 1) and world_normal (unit xyz or 0, w = 0).
+// SINGLE_INSTANCE: the scene has one mesh node.
 #import types
 #import dispatch
 
@@ -13,7 +16,6 @@
 @group(0) @binding(4) var<storage, read> instances: array<Instance>;
 @group(0) @binding(5) var<storage, read_write> world_pos: array<vec4f>;
 @group(0) @binding(6) var<storage, read_write> world_normal: array<vec4f>;
-@group(0) @binding(7) var<storage, read_write> clip: array<vec4f>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -27,12 +29,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let inst = vert_instance[v];
 #endif
     let w = instances[inst].model * vec4f(positions[v].xyz, 1.0);
-    let c = frame.view_proj * vec4f(w.xyz, 1.0);
-    clip[v] = c;
-#ifndef CLIP_ONLY
     let n = (instances[inst].normal_matrix * vec4f(normals[v].xyz, 0.0)).xyz;
     let len = length(n);
-    world_pos[v] = vec4f(w.xyz, c.x);
-    world_normal[v] = vec4f(select(vec3f(0.0), n / len, len > 0.0), c.y);
-#endif
+    world_pos[v] = vec4f(w.xyz, 1.0);
+    world_normal[v] = vec4f(select(vec3f(0.0), n / len, len > 0.0), 0.0);
 }
