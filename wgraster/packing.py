@@ -9,7 +9,9 @@ from .clusters import cone_culling_applies
 from .scene import SHADING_MODES, AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
 from .shadows import ShadowView
 
-FRAME_BYTES = 256      # uniform buffer size of struct Frame (240 used)
+FRAME_BYTES = 512      # one frame: struct Frame (240 bytes), then at FRAME_RAYS_OFFSET struct ViewRays
+FRAME_RAYS_OFFSET = 256
+VIEW_RAYS_BYTES = 96
 CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
 INSTANCE_WORDS = 40
 MATERIAL_WORDS = 32
@@ -36,7 +38,7 @@ def pack_rgba8(rgba) -> int:
 
 def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
                record_capacity: int, list_capacity: int, num_vertices: int, clip_capacity: int = 0) -> np.ndarray:
-    """struct Frame as 64 uint32 words."""
+    """struct Frame, and struct ViewRays at FRAME_RAYS_OFFSET, as FRAME_BYTES / 4 uint32 words."""
     w = np.zeros(FRAME_BYTES // 4, dtype=np.uint32)
     f = w.view(np.float32)
     f[0:16] = mat_cols(camera.projection_matrix @ camera.view_matrix)
@@ -64,7 +66,28 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     w[59] = clip_capacity
     if not np.all(np.isfinite(f[:48])):
         raise ValueError("camera or ambient light values must be finite")
+    o, o_dx, o_dy, d, d_dx, d_dy = view_rays(camera)
+    r = FRAME_RAYS_OFFSET // 4
+    for k, v in enumerate((o, o_dx, o_dy, d, d_dx, d_dy)):
+        f[r + 4 * k: r + 4 * k + 3] = v
     return w
+
+
+def view_rays(camera: Camera) -> tuple[np.ndarray, ...]:
+    """The ray through NDC point (x, y) as origin + x origin_dx + y origin_dy (its point on the
+    near plane) and direction dir + x dir_dx + y dir_dy (towards its point at clip depth 0.5):
+    both affine in NDC, since a perspective or orthographic projection divides every point of
+    a clip-depth plane by the same w. Returns (origin, origin_dx, origin_dy, dir, dir_dx, dir_dy)."""
+    inv = np.linalg.inv(camera.projection_matrix @ camera.view_matrix)
+
+    def unproject(x: float, y: float, z: float) -> np.ndarray:
+        p = inv @ np.array([x, y, z, 1.0])
+        return p[:3] / p[3]
+
+    near = [unproject(x, y, 0.0) for x, y in ((0, 0), (1, 0), (0, 1))]
+    mid = [unproject(x, y, 0.5) for x, y in ((0, 0), (1, 0), (0, 1))]
+    d = [m - n for m, n in zip(mid, near, strict=True)]
+    return near[0], near[1] - near[0], near[2] - near[0], d[0], d[1] - d[0], d[2] - d[0]
 
 
 VIEW_PLANES_STRIDE = 256   # bytes per view in view_planes (a storage-binding offset step)

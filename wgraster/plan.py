@@ -25,10 +25,12 @@ from .clusters import CLUSTER
 from .packing import (
     CHUNK_STRIDE,
     FRAME_BYTES,
+    FRAME_RAYS_OFFSET,
     STATUS_CLIP,
     STATUS_RECORDS,
     VIEW_PLANES_BYTES,
     VIEW_PLANES_STRIDE,
+    VIEW_RAYS_BYTES,
 )
 
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
@@ -236,7 +238,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
             Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
             *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
-            Bind(blocks), Bind("frame", 0, 64)),), indirect=("shade_grid", 4 * grid)))
+            Bind(blocks), Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)),),
+            indirect=("shade_grid", 4 * grid)))
     return steps
 
 

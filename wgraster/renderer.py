@@ -38,7 +38,6 @@ _OUT_BUFFERS = {
 MAX_CHUNK = 1 << 22    # triangles per setup chunk
 _STORAGE = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
 _UNIFORM = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
-_FRAME = _UNIFORM | wgpu.BufferUsage.STORAGE     # shade reads its view_proj as storage too
 
 
 class Renderer:
@@ -140,8 +139,7 @@ class Renderer:
 
     def _upload(self, name: str, data: np.ndarray, exact: bool = False) -> None:
         data = np.ascontiguousarray(data)
-        usage = (_FRAME if name == "frame" else
-                 _UNIFORM if name in ("chunk", "shadow_frames", "tess_params") else _STORAGE)
+        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames", "tess_params") else _STORAGE
         b = self._buffer(name, data.nbytes, usage, exact=exact)
         if data.nbytes:
             self.device.queue.write_buffer(b, 0, data)

@@ -2,13 +2,14 @@
 // background listed (those holding any geometry): the COHERENT variant runs one thread per
 // block whose covered pixels show at most two triangles (each gathered once for the block),
 // the other one thread per pixel of the remaining blocks.
-//   key -> triangle -> perspective-correct barycentrics (solved in homogeneous clip space,
-//   so near-clipped triangles interpolate correctly) -> position and normal -> lights.
+//   key -> triangle -> perspective-correct barycentrics (where the pixel's view ray meets
+//   the triangle's plane, so near-clipped triangles interpolate correctly too) -> position
+//   and normal -> lights.
 //   Lighting is evaluated once per pixel whatever the mode (a CPU SIMD backend runs every
 //   branch a lane takes, so the modes only choose the inputs): flat lights the face
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
-// Reads: frame (and its view_proj as storage), vis, faces, vert_instance, instances, materials, lights, world_pos,
+// Reads: frame, rays, vis, faces, vert_instance, instances, materials, lights, world_pos,
 //        world_normal, vertex_color,
 //        shadow_views, shadow_maps, uvs, textures, texels,
 //        blocks (coherent_blocks or pixel_blocks: 1 + block index per entry, 0 past the
@@ -53,20 +54,29 @@
 @group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(19) var<storage, read> texels: array<vec4f>;
 @group(0) @binding(20) var<storage, read> blocks: array<u32>;
-// frame.view_proj again, read as storage: lavapipe (Mesa 22.3) can inline uniform values
-// into a pass, and then recompiles it at every dispatch after the uniforms were rewritten,
-// keeping each copy; with the matrix read from the uniform, shade fell into that (measured:
-// ~3 ms and 0.4 MB more per dispatch, caught by test_memory). The same words and products
-// as the clip coordinates setup computed (to_clip, planes.wgsl).
-@group(0) @binding(21) var<storage, read> view_proj: mat4x4f;
+// The camera's view rays, a uniform binding of their own (the frame buffer's second half)
+// rather than fields of `frame`: lavapipe (Mesa 22.3) can inline a uniform buffer's values
+// into a pass and then recompiles the pass at every dispatch after they were rewritten,
+// keeping each copy; camera matrices read from `frame` in shade set that off (~3 ms and
+// 0.4 MB more per dispatch, which test_memory catches), and a storage read costs ~10 ms at
+// 1080p (its loads are repeated per pixel).
+@group(0) @binding(21) var<uniform> rays: ViewRays;
 
-// Perspective-correct barycentrics of NDC point ndc: the point sum(b_i V_i) of the triangle's
-// plane that projects onto it, solved in homogeneous coordinates.
-fn barycentrics(c0: vec4f, c1: vec4f, c2: vec4f, ndc: vec2f) -> vec3f {
-    let ex = vec3f(c0.x - ndc.x * c0.w, c1.x - ndc.x * c1.w, c2.x - ndc.x * c2.w);
-    let ey = vec3f(c0.y - ndc.y * c0.w, c1.y - ndc.y * c1.w, c2.y - ndc.y * c2.w);
-    let b = cross(ex, ey);
-    return b / (b.x + b.y + b.z);
+// Where view ray r(ndc) (r: the frame's rays) meets triangle t's plane, and the barycentrics
+// there (in the dual basis m1, m2 of the triangle's edges): perspective-correct
+// interpolation, solved in world space.
+struct Hit {
+    b: vec3f,
+    pos: vec3f,
+}
+
+fn ray_hit(r: ViewRays, t: Tri, ndc: vec2f) -> Hit {
+    let o = r.origin.xyz + ndc.x * r.origin_dx.xyz + ndc.y * r.origin_dy.xyz;
+    let d = r.dir.xyz + ndc.x * r.dir_dx.xyz + ndc.y * r.dir_dy.xyz;
+    let q = o + (t.plane - dot(t.face_n, o)) / dot(t.face_n, d) * d - t.p0;
+    let b1 = dot(q, t.m1);
+    let b2 = dot(q, t.m2);
+    return Hit(vec3f(1.0 - b1 - b2, b1, b2), t.p0 + q);
 }
 
 // What shading reads of a triangle: gathered once per pixel, or once per coherent block.
@@ -77,9 +87,9 @@ struct Tri {
     p0: vec3f,
     p1: vec3f,
     p2: vec3f,
-    c0: vec4f,              // clip coordinates of the vertices (z unused)
-    c1: vec4f,
-    c2: vec4f,
+    m1: vec3f,              // dual basis of the edges p1 - p0, p2 - p0 in the triangle's plane:
+    m2: vec3f,              // the barycentrics of p0 + q are dot(q, m1), dot(q, m2)
+    plane: f32,             // dot(face_n, p0)
     n0: vec3f,              // world vertex normals (zero for flat shading)
     n1: vec3f,
     n2: vec3f,
@@ -99,7 +109,7 @@ fn load_triangle(tri: u32) -> Tri {
 #endif
     t.mi = instances[inst].material;
     t.shading = materials[t.mi].shading;
-    // two vec4 loads per vertex (position, normal); clip coordinates as setup computed them
+    // two vec4 loads per vertex: position, normal
     let a0 = world_pos[t.f.x];
     let a1 = world_pos[t.f.y];
     let a2 = world_pos[t.f.z];
@@ -109,15 +119,19 @@ fn load_triangle(tri: u32) -> Tri {
     t.p0 = a0.xyz;
     t.p1 = a1.xyz;
     t.p2 = a2.xyz;
-    t.c0 = view_proj * vec4f(a0.xyz, 1.0);
-    t.c1 = view_proj * vec4f(a1.xyz, 1.0);
-    t.c2 = view_proj * vec4f(a2.xyz, 1.0);
     if (t.shading != SHADING_FLAT) {
         t.n0 = b0.xyz;
         t.n1 = b1.xyz;
         t.n2 = b2.xyz;
     }
-    t.face_n = normalize(cross(t.p1 - t.p0, t.p2 - t.p0)) * select(1.0, -1.0, instances[inst].mirrored != 0u);
+    let e1 = t.p1 - t.p0;
+    let e2 = t.p2 - t.p0;
+    let g = cross(e1, e2);
+    let gg = dot(g, g);
+    t.m1 = cross(e2, g) / gg;
+    t.m2 = cross(g, e1) / gg;
+    t.face_n = g * (inverseSqrt(gg) * select(1.0, -1.0, instances[inst].mirrored != 0u));
+    t.plane = dot(t.face_n, t.p0);
     t.double_sided = materials[t.mi].double_sided != 0u;
     t.lit = materials[t.mi].lit;
     t.ids = vec2i(i32((tri - instances[inst].tri_offset) / instances[inst].cells), i32(instances[inst].node));
@@ -126,7 +140,7 @@ fn load_triangle(tri: u32) -> Tri {
 
 // Shade pixel p at gid, covered by triangle t (or write the background's outputs there where
 // `covered` is false: the arithmetic runs either way on a SIMD backend).
-fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
+fn shade_pixel(r: ViewRays, p: u32, gid: vec2u, t: Tri, covered: bool) {
 #ifdef DETAIL
     relief.enabled = 0u;    // a relief hit of the block's previous pixel is not this one's
 #endif
@@ -134,13 +148,11 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
     let p0 = t.p0;
     let p1 = t.p1;
     let p2 = t.p2;
-    let c0 = t.c0;
-    let c1 = t.c1;
-    let c2 = t.c2;
     let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
                     1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
-    let b = barycentrics(c0, c1, c2, ndc);
-    let pos = b.x * p0 + b.y * p1 + b.z * p2;
+    let hit = ray_hit(r, t, ndc);
+    let b = hit.b;
+    let pos = hit.pos;
 
     // A visible back face of a double-sided material is lit from its own side.
     let flip = t.double_sided && dot(t.face_n, view_dir(pos)) < 0.0;
@@ -162,8 +174,8 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
         let t1 = uvs[f.y];
         let t2 = uvs[f.z];
         let uv0 = b.x * t0 + b.y * t1 + b.z * t2;
-        let bx = barycentrics(c0, c1, c2, ndc + vec2f(2.0 / f32(frame.size.x), 0.0));
-        let by = barycentrics(c0, c1, c2, ndc - vec2f(0.0, 2.0 / f32(frame.size.y)));
+        let bx = ray_hit(r, t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
+        let by = ray_hit(r, t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
         let duvdx = bx.x * t0 + bx.y * t1 + bx.z * t2 - uv0;
         let duvdy = by.x * t0 + by.y * t1 + by.z * t2 - uv0;
         let tf = tangent_frame(p0, p1, p2, t0, t1, t2);
@@ -210,7 +222,7 @@ fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32
 fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
     return Tri(select(t0.f, t1.f, b), select(t0.mi, t1.mi, b), select(t0.shading, t1.shading, b),
                select(t0.p0, t1.p0, b), select(t0.p1, t1.p1, b), select(t0.p2, t1.p2, b),
-               select(t0.c0, t1.c0, b), select(t0.c1, t1.c1, b), select(t0.c2, t1.c2, b),
+               select(t0.m1, t1.m1, b), select(t0.m2, t1.m2, b), select(t0.plane, t1.plane, b),
                select(t0.n0, t1.n0, b), select(t0.n1, t1.n1, b), select(t0.n2, t1.n2, b),
                select(t0.face_n, t1.face_n, b), select(t0.double_sided, t1.double_sided, b),
                Lit(select(t0.lit.color, t1.lit.color, b), select(t0.lit.specular, t1.lit.specular, b),
@@ -255,6 +267,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
             }
         }
     }
+    let r = rays;       // loaded once per block: uniform loads in the pixel loop run per pixel
     let t0 = load_triangle(first);
     var t1 = t0;
     if (second != first) {
@@ -262,7 +275,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (x0 + k < frame.size.x) {
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u),
+            shade_pixel(r, y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u),
                         (covered & (1u << k)) != 0u);
         }
     }
@@ -286,6 +299,6 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         write_background_pixel(p);
         return;
     }
-    shade_pixel(p, gid, load_triangle(~key.x), true);
+    shade_pixel(rays, p, gid, load_triangle(~key.x), true);
 }
 #endif

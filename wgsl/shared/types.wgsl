@@ -107,6 +107,19 @@ struct Light {
     _pad2: u32,
 }
 
+// The camera's view rays (second half of the frame buffer, FRAME_RAYS_OFFSET): the ray
+// through NDC point (x, y) starts at origin + x origin_dx + y origin_dy (on the near plane)
+// and runs along dir + x dir_dx + y dir_dy; both are affine in NDC for perspective and
+// orthographic cameras. Packed by the host from the inverse view-projection.
+struct ViewRays {
+    origin: vec4f,
+    origin_dx: vec4f,
+    origin_dy: vec4f,
+    dir: vec4f,
+    dir_dx: vec4f,
+    dir_dy: vec4f,
+}
+
 // One shadow map: the light's camera and where its texels live in shadow_maps.
 struct ShadowView {
     view_proj: mat4x4f,     // world -> the light's clip space
