@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import wgraster as wr
+from wgraster.camera import look_at_matrix
 
 
 def project_cv(K, cam_to_world_cv, p):
@@ -101,3 +102,44 @@ def test_bounding_sphere_holds_every_vertex_and_touches_one():
     assert dist.max() == pytest.approx(radius) and (dist <= radius * (1 + 1e-9)).all()
     with pytest.raises(ValueError, match="no mesh"):
         wr.Scene().bounding_sphere()
+
+
+def _oblique_parallel() -> wr.Camera:
+    """A parallel projection whose rays are not along the view axis (a cabinet-style shear)."""
+    proj = wr.Camera.orthographic_look_at((0, 0, 5), height_extent=4, width=60, height=40).projection_matrix.copy()
+    proj[0, 2] = 0.3    # x shifts with depth: the rays lean
+    return wr.Camera(look_at_matrix((1, 2, 5), (0, 0, 0), (0, 1, 0)), proj, 60, 40, 0.1, 100.0, orthographic=True)
+
+
+@pytest.mark.parametrize("camera", [
+    wr.Camera.look_at((2, 1.5, 4), width=64, height=48),
+    wr.Camera.orthographic_look_at((0.5, 3, 2), height_extent=3, width=50, height=70),
+    wr.Camera.from_intrinsics(np.array([[180.0, 3.0, 70.3], [0.0, 200.0, 41.7], [0, 0, 1]]), 160, 90,
+                              pose=wr.translate(0.3, -0.2, -4)),
+    _oblique_parallel(),
+], ids=["perspective", "orthographic", "intrinsics", "oblique-parallel"])
+def test_view_rays_pass_through_every_point_that_projects_onto_the_pixel(camera):
+    """shade intersects each pixel's view ray with the triangle's plane: the ray through NDC
+    (x, y) (affine in x and y, packing.view_rays) must hold every point of clip depth z in
+    [0, 1] at (x, y), for perspective, orthographic, OpenCV and oblique parallel cameras."""
+    from wgraster.packing import view_rays
+    o, o_dx, o_dy, d, d_dx, d_dy = view_rays(camera)
+    inv = np.linalg.inv(camera.projection_matrix @ camera.view_matrix)
+    rng = np.random.default_rng(3)
+    for x, y, z in rng.uniform([-1, -1, 0], [1, 1, 1], (50, 3)):
+        p = inv @ (x, y, z, 1.0)
+        p = p[:3] / p[3]
+        origin, direction = o + x * o_dx + y * o_dy, d + x * d_dx + y * d_dy
+        off = p - origin
+        sine = np.linalg.norm(np.cross(off, direction)) / (np.linalg.norm(off) * np.linalg.norm(direction))
+        assert sine < 1e-9
+
+
+def test_a_projection_that_is_neither_perspective_nor_parallel_is_refused(renderer):
+    proj = np.eye(4)
+    proj[3, 0] = 0.1        # clip w grows with x: rays through neither one point nor parallel
+    camera = wr.Camera(np.eye(4), proj, 32, 32, 0.1, 10.0)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(np.array([[0, 0, 0.5], [0.5, 0, 0.5], [0, 0.5, 0.5]]), np.array([[0, 1, 2]])))
+    with pytest.raises(ValueError, match="neither perspective nor parallel"):
+        renderer.render(scene, camera)

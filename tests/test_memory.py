@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import trimesh
 
@@ -35,3 +36,27 @@ def test_repeated_renders_do_not_grow_memory() -> None:
         growth = rss_bytes() - rss_ref
         assert growth < RSS_MARGIN, f"RSS grew by {growth / 2**20:.1f} MiB over {FRAMES} frames"
         assert renderer.uploads == 1
+
+
+def test_an_orbiting_camera_with_shadows_does_not_grow_memory() -> None:
+    """Every frame a new camera (so new uniform values in every pass) and a shadow map: the
+    driver must not compile (and keep) a new copy of any pass per frame. Lavapipe does that
+    for a pass whose uniforms it decides to inline: shade, reading camera matrices from its
+    frame uniform, grew RSS by 0.4 MB per dispatch."""
+    if rss_bytes() is None:
+        pytest.skip("no /proc/self/status on this platform")
+    scene = wg.Scene()
+    scene.add(wg.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3)))
+    scene.add(wg.Mesh.from_trimesh(trimesh.creation.box((4, 0.1, 4))), transform=wg.translate(0, -1.2, 0))
+    scene.add(wg.DirectionalLight(direction=(-0.4, -1, -0.3), shadow=wg.Shadow(resolution=128)))
+    frames = 300
+    with wg.Renderer() as renderer:
+        rss_ref = 0
+        for i in range(frames):
+            a = 2 * np.pi * i / frames
+            camera = wg.Camera.look_at((3 * np.sin(a), 1.0, 3 * np.cos(a)), width=64, height=64)
+            renderer.render(scene, camera, outputs=("color", "depth"))
+            if i == WARMUP:
+                rss_ref = rss_bytes()
+        growth = rss_bytes() - rss_ref
+        assert growth < RSS_MARGIN, f"RSS grew by {growth / 2**20:.1f} MiB over {frames} frames"

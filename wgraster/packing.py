@@ -74,20 +74,25 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
 
 
 def view_rays(camera: Camera) -> tuple[np.ndarray, ...]:
-    """The ray through NDC point (x, y) as origin + x origin_dx + y origin_dy (its point on the
-    near plane) and direction dir + x dir_dx + y dir_dy (towards its point at clip depth 0.5):
-    both affine in NDC, since a perspective or orthographic projection divides every point of
-    a clip-depth plane by the same w. Returns (origin, origin_dx, origin_dy, dir, dir_dx, dir_dy)."""
+    """The view ray through NDC point (x, y) as origin + x origin_dx + y origin_dy and
+    direction dir + x dir_dx + y dir_dy (not unit; its sign and length do not matter to shade),
+    both affine in NDC: every ray passes through the camera centre, the point whose clip x, y
+    and w are 0. A perspective camera has it at a finite point, the origin of every ray, and
+    the direction towards the ray's near-plane point in homogeneous form is linear in NDC; a
+    parallel camera has it at infinity, the common direction, and its near-plane points are
+    affine in NDC. Returns (origin, origin_dx, origin_dy, dir, dir_dx, dir_dy)."""
     inv = np.linalg.inv(camera.projection_matrix @ camera.view_matrix)
-
-    def unproject(x: float, y: float, z: float) -> np.ndarray:
-        p = inv @ np.array([x, y, z, 1.0])
-        return p[:3] / p[3]
-
-    near = [unproject(x, y, 0.0) for x, y in ((0, 0), (1, 0), (0, 1))]
-    mid = [unproject(x, y, 0.5) for x, y in ((0, 0), (1, 0), (0, 1))]
-    d = [m - n for m, n in zip(mid, near, strict=True)]
-    return near[0], near[1] - near[0], near[2] - near[0], d[0], d[1] - d[0], d[2] - d[0]
+    centre = inv[:, 2]                  # inv @ (0, 0, 1, 0)
+    near = inv[:, [3, 0, 1]]            # homogeneous near-plane point: near @ (1, x, y)
+    zero = np.zeros(3)
+    if centre[3] != 0.0:
+        eye = centre[:3] / centre[3]
+        d = near[:3] - np.outer(eye, near[3])
+        return eye, zero, zero, d[:, 0], d[:, 1], d[:, 2]
+    if near[3, 1] != 0.0 or near[3, 2] != 0.0:
+        raise ValueError("the camera's projection is neither perspective nor parallel")
+    o = near[:3] / near[3, 0]
+    return o[:, 0], o[:, 1], o[:, 2], centre[:3], zero, zero
 
 
 VIEW_PLANES_STRIDE = 256   # bytes per view in view_planes (a storage-binding offset step)

@@ -108,9 +108,9 @@ struct Light {
 }
 
 // The camera's view rays (second half of the frame buffer, FRAME_RAYS_OFFSET): the ray
-// through NDC point (x, y) starts at origin + x origin_dx + y origin_dy (on the near plane)
-// and runs along dir + x dir_dx + y dir_dy; both are affine in NDC for perspective and
-// orthographic cameras. Packed by the host from the inverse view-projection.
+// through NDC point (x, y) starts at origin + x origin_dx + y origin_dy (the camera centre
+// of a perspective camera, a near-plane point of a parallel one) and runs along
+// dir + x dir_dx + y dir_dy (not unit). Packed by the host (packing.view_rays).
 struct ViewRays {
     origin: vec4f,
     origin_dx: vec4f,
