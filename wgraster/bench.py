@@ -132,7 +132,7 @@ _RENDER_WGSL = """
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> instances: array<Instance>;
 @group(0) @binding(2) var<storage, read> materials: array<Material>;
-@group(0) @binding(3) var<storage, read> lights: array<Light>;
+@group(0) @binding(3) var<uniform> lights: array<Light, MAX_LIGHTS>;
 // declared for the shared lighting code; unused without SHADOWS / DETAIL, so not bound
 @group(1) @binding(0) var<storage, read> shadow_views: array<ShadowView>;
 @group(1) @binding(1) var<storage, read> shadow_maps: array<u32>;
@@ -196,7 +196,8 @@ class RenderPipelineBaseline:
         stages = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
         entries = [{"binding": 0, "visibility": stages, "buffer": {"type": "uniform"}}]
         entries += [{"binding": b, "visibility": stages, "buffer": {"type": "read-only-storage"}}
-                    for b in (1, 2, 3)]
+                    for b in (1, 2)]
+        entries.append({"binding": 3, "visibility": stages, "buffer": {"type": "uniform"}})  # lights
         self.group_layout = device.create_bind_group_layout(entries=entries)
         layout = device.create_pipeline_layout(bind_group_layouts=[self.group_layout])
         module = device.create_shader_module(label="bench_render", code=_render_shader_source())
@@ -265,7 +266,8 @@ class RenderPipelineBaseline:
                                          wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
         resources = [self.frame_buffer, self._upload(instances, storage),
                      self._upload(pk.pack_materials(materials, {}), storage),
-                     self._upload(pk.pack_lights(scene.lights, []), storage)]
+                     self._upload(pk.pack_lights(scene.lights, []),
+                                  wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)]
         self.bind_group = self.device.create_bind_group(layout=self.group_layout, entries=[
             {"binding": i, "resource": {"buffer": b, "offset": 0, "size": b.size}}
             for i, b in enumerate(resources)])

@@ -17,6 +17,7 @@ INSTANCE_WORDS = 40
 MATERIAL_WORDS = 32
 TEXTURE_WORDS = 8
 LIGHT_WORDS = 32
+MAX_LIGHTS = 256       # non-ambient lights of a scene (the uniform array in types.wgsl)
 SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 STATUS_WORDS = 8
@@ -182,9 +183,11 @@ def pack_textures(textures: list) -> tuple[np.ndarray, np.ndarray]:
 
 def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:
     """Every non-ambient light (ambient ones are summed into Frame.ambient), with the range
-    of its shadow views."""
+    of its shadow views, in MAX_LIGHTS rows (the rest zero)."""
     direct = [light for light in lights if not isinstance(light, AmbientLight)]
-    w = np.zeros((max(len(direct), 1), LIGHT_WORDS), dtype=np.uint32)
+    if len(direct) > MAX_LIGHTS:
+        raise ValueError(f"the scene has {len(direct)} lights besides ambient ones; at most {MAX_LIGHTS} are supported")
+    w = np.zeros((MAX_LIGHTS, LIGHT_WORDS), dtype=np.uint32)
     f = w.view(np.float32)
     for i, light in enumerate(direct):
         f[i, 0:3] = np.asarray(light.color, dtype=np.float64) * light.intensity

@@ -139,7 +139,7 @@ class Renderer:
 
     def _upload(self, name: str, data: np.ndarray, exact: bool = False) -> None:
         data = np.ascontiguousarray(data)
-        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames", "tess_params") else _STORAGE
+        usage = _UNIFORM if name in ("frame", "chunk", "shadow_frames", "tess_params", "lights") else _STORAGE
         b = self._buffer(name, data.nbytes, usage, exact=exact)
         if data.nbytes:
             self.device.queue.write_buffer(b, 0, data)

@@ -17,7 +17,7 @@
 @group(0) @binding(1) var<storage, read> vert_instance: array<u32>;
 @group(0) @binding(2) var<storage, read> instances: array<Instance>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
-@group(0) @binding(4) var<storage, read> lights: array<Light>;
+@group(0) @binding(4) var<uniform> lights: array<Light, MAX_LIGHTS>;
 @group(0) @binding(5) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(6) var<storage, read> world_normal: array<vec4f>;
 @group(0) @binding(7) var<storage, read_write> vertex_color: array<vec4f>;

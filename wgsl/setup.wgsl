@@ -16,7 +16,10 @@
 #import grids
 #import emit
 
-@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(0) var<uniform> frame_uniform: Frame;
+// a private copy (made first in main): lavapipe reloads a uniform at every use, and the
+// small-triangle walk uses the frame for every pixel; ico8 at 1080p 39 -> 35 ms
+var<private> frame: Frame;
 @group(0) @binding(1) var<uniform> chunk: Chunk;
 @group(0) @binding(2) var<storage, read> faces: array<u32>;
 @group(0) @binding(3) var<storage, read> vert_instance: array<u32>;
@@ -32,6 +35,7 @@
 @compute @workgroup_size(CLUSTER)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
+    frame = frame_uniform;
     // workgroup -> cluster on cull_clusters' list -> triangle
     let k = workgroup_index(wid, nwg);
     let entry = select(0u, cluster_list[min(k, arrayLength(&cluster_list) - 1u)], k < arrayLength(&cluster_list));

@@ -33,13 +33,13 @@
 #import lighting
 #import outputs
 
-@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(0) var<uniform> frame_uniform: Frame;
 @group(0) @binding(1) var<storage, read> vis: array<vec2u>;
 @group(0) @binding(2) var<storage, read> faces: array<u32>;
 @group(0) @binding(3) var<storage, read> vert_instance: array<u32>;
 @group(0) @binding(4) var<storage, read> instances: array<Instance>;
 @group(0) @binding(5) var<storage, read> materials: array<Material>;
-@group(0) @binding(6) var<storage, read> lights: array<Light>;
+@group(0) @binding(6) var<uniform> lights: array<Light, MAX_LIGHTS>;
 @group(0) @binding(7) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(8) var<storage, read> world_normal: array<vec4f>;
 @group(0) @binding(9) var<storage, read> vertex_color: array<vec4f>;
@@ -58,11 +58,22 @@
 // rather than fields of `frame`: lavapipe (Mesa 22.3) can inline a uniform buffer's values
 // into a pass and then recompiles the pass at every dispatch after they were rewritten,
 // keeping each copy; camera matrices read from `frame` in shade set that off (~3 ms and
-// 0.4 MB more per dispatch, which test_memory catches), and a storage read costs ~10 ms at
-// 1080p (its loads are repeated per pixel).
-@group(0) @binding(21) var<uniform> rays: ViewRays;
+// 0.4 MB more per dispatch, which test_memory catches).
+@group(0) @binding(21) var<uniform> rays_uniform: ViewRays;
 
-// Where view ray r(ndc) (r: the frame's rays) meets triangle t's plane, and the barycentrics
+// Private copies of both, made once per thread (load_constants): lavapipe reloads a uniform
+// at every use, and the pixel loop uses the frame's fields (image size, view, eye, ambient,
+// lights' count) and the rays for every pixel; a private copy stays in registers. Coherent
+// shade at 1080p: 37 -> 30 ms (ico4), the pixel list 64 -> 58 ms (ico7); same bytes.
+var<private> frame: Frame;
+var<private> rays: ViewRays;
+
+fn load_constants() {
+    frame = frame_uniform;
+    rays = rays_uniform;
+}
+
+// Where the view ray through NDC point ndc meets triangle t's plane, and the barycentrics
 // there (in the dual basis m1, m2 of the triangle's edges): perspective-correct
 // interpolation, solved in world space.
 struct Hit {
@@ -70,9 +81,9 @@ struct Hit {
     pos: vec3f,
 }
 
-fn ray_hit(r: ViewRays, t: Tri, ndc: vec2f) -> Hit {
-    let o = r.origin.xyz + ndc.x * r.origin_dx.xyz + ndc.y * r.origin_dy.xyz;
-    let d = r.dir.xyz + ndc.x * r.dir_dx.xyz + ndc.y * r.dir_dy.xyz;
+fn ray_hit(t: Tri, ndc: vec2f) -> Hit {
+    let o = rays.origin.xyz + ndc.x * rays.origin_dx.xyz + ndc.y * rays.origin_dy.xyz;
+    let d = rays.dir.xyz + ndc.x * rays.dir_dx.xyz + ndc.y * rays.dir_dy.xyz;
     let q = o + (t.plane - dot(t.face_n, o)) / dot(t.face_n, d) * d - t.p0;
     let b1 = dot(q, t.m1);
     let b2 = dot(q, t.m2);
@@ -140,7 +151,7 @@ fn load_triangle(tri: u32) -> Tri {
 
 // Shade pixel p at gid, covered by triangle t (or write the background's outputs there where
 // `covered` is false: the arithmetic runs either way on a SIMD backend).
-fn shade_pixel(r: ViewRays, p: u32, gid: vec2u, t: Tri, covered: bool) {
+fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
 #ifdef DETAIL
     relief.enabled = 0u;    // a relief hit of the block's previous pixel is not this one's
 #endif
@@ -150,7 +161,7 @@ fn shade_pixel(r: ViewRays, p: u32, gid: vec2u, t: Tri, covered: bool) {
     let p2 = t.p2;
     let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
                     1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
-    let hit = ray_hit(r, t, ndc);
+    let hit = ray_hit(t, ndc);
     let b = hit.b;
     let pos = hit.pos;
 
@@ -174,8 +185,8 @@ fn shade_pixel(r: ViewRays, p: u32, gid: vec2u, t: Tri, covered: bool) {
         let t1 = uvs[f.y];
         let t2 = uvs[f.z];
         let uv0 = b.x * t0 + b.y * t1 + b.z * t2;
-        let bx = ray_hit(r, t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
-        let by = ray_hit(r, t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
+        let bx = ray_hit(t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
+        let by = ray_hit(t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
         let duvdx = bx.x * t0 + bx.y * t1 + bx.z * t2 - uv0;
         let duvdy = by.x * t0 + by.y * t1 + by.z * t2 - uv0;
         let tf = tangent_frame(p0, p1, p2, t0, t1, t2);
@@ -238,6 +249,7 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
+    load_constants();
     let entry = listed_block(lid, wid, nwg, 1u);
     if (entry == 0u) {
         return;     // past the end of the list
@@ -267,7 +279,6 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
             }
         }
     }
-    let r = rays;       // loaded once per block: uniform loads in the pixel loop run per pixel
     let t0 = load_triangle(first);
     var t1 = t0;
     if (second != first) {
@@ -275,7 +286,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (x0 + k < frame.size.x) {
-            shade_pixel(r, y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u),
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u),
                         (covered & (1u << k)) != 0u);
         }
     }
@@ -285,6 +296,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
+    load_constants();
     let entry = listed_block(lid, wid, nwg, SHADE_BLOCK);
     if (entry == 0u) {
         return;     // past the end of the list
@@ -299,6 +311,6 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         write_background_pixel(p);
         return;
     }
-    shade_pixel(rays, p, gid, load_triangle(~key.x), true);
+    shade_pixel(p, gid, load_triangle(~key.x), true);
 }
 #endif

@@ -89,6 +89,11 @@ const LIGHT_POINT: u32 = 1u;
 const LIGHT_SPOT: u32 = 2u;
 const LIGHT_AREA: u32 = 3u;
 
+// Lights live in a uniform array of MAX_LIGHTS (packing.MAX_LIGHTS; 32 KiB): a pass reads
+// every light's fields for every pixel, and on lavapipe uniform loads cost far less than the
+// same loads from a storage buffer (shade at 1080p: about 5 ms of 40 for one light).
+const MAX_LIGHTS: u32 = 256u;
+
 struct Light {
     color: vec4f,           // rgb: colour * intensity (linear)
     position: vec4f,        // point / spot
