@@ -363,6 +363,9 @@ class Row:
         return self.wg_ms / self.rp_ms
 
 
+TRANSFORM_AFTER_CHANGE = "transform (scene changed)"    # per-pass column: not in the timed frames
+
+
 def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, scene: Scene,
             size: Size, frames: int, warmup: int) -> Row:
     """Median frame times of both renderers on one scene and size, and their agreement."""
@@ -390,6 +393,10 @@ def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, sce
         timings = [renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings]
     names = dict.fromkeys(name for t in timings for name in t)
     passes = {k: statistics.median(float(t.get(k, 0.0)) for t in timings) for k in names}
+    # the frames above move nothing, so they skip transform; what it costs when a node moves
+    renderer.invalidate()
+    moved = renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings
+    passes[TRANSFORM_AFTER_CHANGE] = moved.get("transform", 0.0)
     return Row(name, size, num_triangles(scene), statistics.median(wg_times),
                statistics.median(rp_times), passes, float(hit_wg.mean()), float(np.mean(hit_wg != hit_rp)),
                float(diff[both].mean()) if both.any() else 0.0, renderer.gpu_bytes, rss)
@@ -483,9 +490,10 @@ def results_table(rows: list[Row]) -> str:
 
 def passes_table(rows: list[Row]) -> str:
     """Per-pass medians of ``Frame.timings`` (ms) for every row, and the sum of the GPU passes
-    (every entry but the host-side ``HOST_TIMINGS``) to hold against the host's wait."""
+    (every entry but the host-side ``HOST_TIMINGS`` and the scene-change transform, which the
+    timed frames skip) to hold against the host's wait."""
     keys = list(dict.fromkeys(k for r in rows for k in r.passes))
-    gpu = [k for k in keys if k not in HOST_TIMINGS]
+    gpu = [k for k in keys if k not in HOST_TIMINGS and k != TRANSFORM_AFTER_CHANGE]
     return markdown_table(
         ["scene", "size"] + keys + ["sum of passes"],
         [[r.scene, _size(r.size)] + [f"{r.passes.get(k, 0.0):.2f}" for k in keys]
