@@ -135,11 +135,15 @@ def test_view_rays_pass_through_every_point_that_projects_onto_the_pixel(camera)
         assert sine < 1e-9
 
 
-def test_a_projection_that_is_neither_perspective_nor_parallel_is_refused(renderer):
+def test_a_projection_that_is_neither_perspective_nor_affine_parallel_is_refused(renderer):
+    """Clip w growing with x: the rays are parallel (all along z) but their near-plane points
+    are projective, not affine, in NDC, which shade's view rays cannot express."""
     proj = np.eye(4)
-    proj[3, 0] = 0.1        # clip w grows with x: rays through neither one point nor parallel
+    proj[3, 0] = 0.1
     camera = wr.Camera(np.eye(4), proj, 32, 32, 0.1, 10.0)
     scene = wr.Scene()
     scene.add(wr.Mesh.from_arrays(np.array([[0, 0, 0.5], [0.5, 0, 0.5], [0, 0.5, 0.5]]), np.array([[0, 1, 2]])))
-    with pytest.raises(ValueError, match="neither perspective nor parallel"):
+    with pytest.raises(ValueError, match="neither perspective nor affine parallel"):
         renderer.render(scene, camera)
+    with pytest.raises(ValueError, match="singular"):
+        renderer.render(scene, wr.Camera(np.eye(4), np.diag([1.0, 1.0, 0.0, 1.0]), 32, 32, 0.1, 10.0))

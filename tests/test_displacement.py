@@ -89,3 +89,22 @@ def test_shadow_follows_the_displaced_shape(renderer):
     shadowed = (x > -0.9 + seg + px) & (x < -0.5 - seg)
     lit = (x < -0.9 - 3 * px) | ((x > 0.5 + 2 * px) & (x < 0.95))
     assert dark[shadowed].all() and not dark[lit].any(), np.round(row[::10], 2)
+
+
+def test_a_new_displacement_scale_shows_in_the_next_frame(renderer):
+    """Displaced vertices are recomputed every frame (tessellate, then transform), even when
+    the meshes and node transforms are the last frame's: a changed displacement_scale
+    shows at once, exactly as a fresh renderer draws it."""
+    scene = wr.Scene()
+    material = displaced_quad(0.4, double_sided=True)
+    scene.add(QUAD, material=material)
+    cam = wr.Camera.orthographic_look_at(eye=(0, 0.2, 5), target=(0, 0.2, 0), height_extent=1.0,
+                                         width=160, height=80, near=1, far=10)
+    tall = renderer.render(scene, cam, outputs=("instance_id", "depth"))
+    material.displacement_scale = 0.1
+    low = renderer.render(scene, cam, outputs=("instance_id", "depth"))
+    with wr.Renderer() as fresh:
+        want = fresh.render(scene, cam, outputs=("instance_id", "depth"))
+    assert (low.instance_id == 0).sum() < 0.6 * (tall.instance_id == 0).sum()
+    assert low.instance_id.tobytes() == want.instance_id.tobytes()
+    assert low.depth.tobytes() == want.depth.tobytes()

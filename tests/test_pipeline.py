@@ -249,6 +249,10 @@ def test_frames_that_move_only_the_camera_skip_transform_and_match_a_fresh_rende
     check(cams[1], transformed=False)
     renderer.invalidate()
     check(cams[1], transformed=True)
+    sphere.positions[:] *= 1.2      # edited in place: touch() makes it a new mesh
+    sphere.touch()
+    check(cams[1], transformed=True)
+    check(cams[2], transformed=False)
 
 
 def test_scene_graph_composes_parent_transforms(renderer):

@@ -140,24 +140,23 @@ def test_area_light_and_displacement_inputs_are_checked(renderer):
 
 
 def test_every_light_up_to_the_limit_counts_and_one_more_is_refused(renderer):
-    """Lights live in a uniform array of MAX_LIGHTS: a scene with that many lights is lit by
-    all of them (the last one too), one more is a clear error rather than a dropped light."""
+    """Lights live in a uniform array of MAX_LIGHTS: that many lights of 1/MAX_LIGHTS the
+    intensity light the box as one full light does (so none is dropped, each would cost
+    1/256 of the radiance), and one more light is a clear error rather than a dropped one."""
     from wgraster.packing import MAX_LIGHTS
     scene = wr.Scene()
-    scene.add(wr.Mesh.from_trimesh(trimesh.creation.box((2, 2, 0.1))), material=wr.Material(color=(1, 1, 1), ks=0))
-    dim = [wr.PointLight(position=(0, 0, 2), intensity=1e-9) for _ in range(MAX_LIGHTS - 1)]
-    for light in dim:
-        scene.add(light)
+    box = scene.add(wr.Mesh.from_trimesh(trimesh.creation.box((2, 2, 0.1))),
+                    material=wr.Material(color=(1, 1, 1), ks=0))
+    for _ in range(MAX_LIGHTS):
+        scene.add(wr.PointLight(position=(0, 0, 2), intensity=1.0 / MAX_LIGHTS))
     cam = wr.Camera.look_at((0, 0, 3), width=24, height=24)
-    dark = renderer.render(scene, cam, outputs=("color_linear",)).color_linear[12, 12, :3]
-    bright = scene.add(wr.PointLight(position=(0, 0, 2), intensity=1.0))     # light number MAX_LIGHTS
-    lit = renderer.render(scene, cam, outputs=("color_linear",)).color_linear[12, 12, :3]
-    alone = wr.Scene()
-    alone.add(scene.nodes[0].mesh, material=scene.nodes[0].material)
-    alone.add(bright)
-    want = renderer.render(alone, cam, outputs=("color_linear",)).color_linear[12, 12, :3]
-    assert np.all(dark < 1e-6) and np.all(want > 0.1)
-    np.testing.assert_allclose(lit, want + dark, rtol=1e-5)
+    many = renderer.render(scene, cam, outputs=("color_linear",)).color_linear[8:16, 8:16, :3]
+    one = wr.Scene()
+    one.add(box.mesh, material=box.material)
+    one.add(wr.PointLight(position=(0, 0, 2), intensity=1.0))
+    want = renderer.render(one, cam, outputs=("color_linear",)).color_linear[8:16, 8:16, :3]
+    assert np.all(want > 0.1)
+    np.testing.assert_allclose(many, want, rtol=1e-4)
     scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
     with pytest.raises(ValueError, match=f"at most {MAX_LIGHTS}"):
         renderer.render(scene, cam)

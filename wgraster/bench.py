@@ -146,7 +146,7 @@ struct Varyings {
     @location(2) @interpolate(flat) material: u32,
 }
 
-// As transform.wgsl: model -> world, normal matrix, unit world normal, world -> clip.
+// As transform.wgsl (model -> world, normal matrix, unit world normal) and setup (world -> clip).
 @vertex
 fn vs_main(@location(0) pos: vec3f, @location(1) nrm: vec3f, @location(2) inst_index: u32) -> Varyings {
     let inst = instances[inst_index];

@@ -20,6 +20,7 @@ LIGHT_WORDS = 32
 MAX_LIGHTS = 256       # non-ambient lights of a scene (the uniform array in types.wgsl)
 SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
+CLIP_ENTRY_BYTES = 64  # struct ClipEntry
 STATUS_WORDS = 8
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
 STATUS_TILES, STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 4, 5, 6, 7
@@ -82,16 +83,20 @@ def view_rays(camera: Camera) -> tuple[np.ndarray, ...]:
     the direction towards the ray's near-plane point in homogeneous form is linear in NDC; a
     parallel camera has it at infinity, the common direction, and its near-plane points are
     affine in NDC. Returns (origin, origin_dx, origin_dy, dir, dir_dx, dir_dy)."""
-    inv = np.linalg.inv(camera.projection_matrix @ camera.view_matrix)
+    try:
+        inv = np.linalg.inv(camera.projection_matrix @ camera.view_matrix)
+    except np.linalg.LinAlgError:
+        raise ValueError("the camera's view-projection matrix is singular") from None
     centre = inv[:, 2]                  # inv @ (0, 0, 1, 0)
     near = inv[:, [3, 0, 1]]            # homogeneous near-plane point: near @ (1, x, y)
     zero = np.zeros(3)
-    if centre[3] != 0.0:
+    if abs(centre[3]) > 1e-12 * np.abs(centre[:3]).max():
         eye = centre[:3] / centre[3]
         d = near[:3] - np.outer(eye, near[3])
         return eye, zero, zero, d[:, 0], d[:, 1], d[:, 2]
-    if near[3, 1] != 0.0 or near[3, 2] != 0.0:
-        raise ValueError("the camera's projection is neither perspective nor parallel")
+    if np.abs(near[3, 1:]).max() > 1e-12 * abs(near[3, 0]):
+        raise ValueError("the camera's projection is neither perspective nor affine parallel: "
+                         "its view rays are parallel but their near-plane points are not affine in NDC")
     o = near[:3] / near[3, 0]
     return o[:, 0], o[:, 1], o[:, 2], centre[:3], zero, zero
 

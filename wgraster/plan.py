@@ -145,7 +145,7 @@ def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[
             Copy("dispatch", 4 * DISPATCH_CLIP, "clip_grid", 0, 12),
             Dispatch("clip", defines, ((
                 frame, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
-                Bind("world_pos"), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
+                Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
                 (vis,)), indirect=("clip_grid", 0), label=label + "clip"),
             Dispatch("bin_count", binning, ((
                 frame, Bind("records"), Bind("tile_count"), Bind("tile_occluder"), Bind("status")),),

@@ -314,7 +314,7 @@ class Renderer:
             self._buffer(name, ntiles * 4, exact=True)
         self._buffer("records", self.record_capacity * pk.RECORD_BYTES)
         self._buffer("tile_list", self.list_capacity * 4)
-        self._buffer("clip_list", self.clip_capacity * 4)
+        self._buffer("clip_list", self.clip_capacity * pk.CLIP_ENTRY_BYTES)
         self._buffer("cluster_list", (-(-self.chunk_triangles // CLUSTER) + 1) * 4, exact=True)
         self._buffer("cluster_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("status", pk.STATUS_WORDS * 4, readable)
@@ -508,7 +508,8 @@ class Renderer:
         self.retries += 1
         max_records = self.max_binding // pk.RECORD_BYTES
         max_entries = self.max_binding // 4
-        self.clip_capacity = min(max_entries, max(self.clip_capacity, int(clipped * 1.25) + 64))
+        max_clipped = self.max_binding // pk.CLIP_ENTRY_BYTES
+        self.clip_capacity = min(max_clipped, max(self.clip_capacity, int(clipped * 1.25) + 64))
         if records > max_records or entries > max_entries:
             if self.chunk_triangles == 1:
                 raise RuntimeError("a single triangle overflows the tile lists")

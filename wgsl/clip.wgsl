@@ -2,8 +2,8 @@
 // or the guard band (setup sizes this grid): Sutherland-Hodgman against those planes in
 // homogeneous space, then the resulting fan of triangles is emitted like setup's (same id
 // for every piece).
-// Reads: frame, faces, vert_instance, instances, materials, world_pos (clip coordinates
-//        from to_clip, as in setup), clip_list, status.
+// Reads: frame, faces, vert_instance, instances, materials, clip_list (each triangle with
+//        the clip coordinates setup computed), status.
 // Writes: vis (small pieces), records, status, dispatch (bin_count grid).
 #import types
 #import dispatch
@@ -18,11 +18,10 @@
 @group(0) @binding(2) var<storage, read> vert_instance: array<u32>;
 @group(0) @binding(3) var<storage, read> instances: array<Instance>;
 @group(0) @binding(4) var<storage, read> materials: array<Material>;
-@group(0) @binding(5) var<storage, read> world_pos: array<vec4f>;
-@group(0) @binding(6) var<storage, read_write> records: array<RasterTri>;
-@group(0) @binding(7) var<storage, read_write> status: array<atomic<u32>>;
-@group(0) @binding(8) var<storage, read> clip_list: array<u32>;
-@group(0) @binding(9) var<storage, read_write> dispatch: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read_write> records: array<RasterTri>;
+@group(0) @binding(6) var<storage, read_write> status: array<atomic<u32>>;
+@group(0) @binding(7) var<storage, read> clip_list: array<ClipEntry>;
+@group(0) @binding(8) var<storage, read_write> dispatch: array<atomic<u32>>;
 
 var<private> poly: array<vec4f, MAX_POLY>;
 var<private> poly_tmp: array<vec4f, MAX_POLY>;
@@ -61,11 +60,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     if (i >= min(atomicLoad(&status[STATUS_CLIP]), frame.clip_capacity)) {
         return;
     }
-    let t = clip_list[i];
+    let entry = clip_list[i];
+    let t = entry.triangle;
     let tri = triangle_input(t);
-    poly[0] = to_clip(world_pos[tri.f.x].xyz);
-    poly[1] = to_clip(world_pos[tri.f.y].xyz);
-    poly[2] = to_clip(world_pos[tri.f.z].xyz);
+    poly[0] = entry.c0;
+    poly[1] = entry.c1;
+    poly[2] = entry.c2;
     var n = 3u;
     for (var k = 0u; k < NUM_CLIP_PLANES && n >= 3u; k++) {
         n = clip_poly(n, k);

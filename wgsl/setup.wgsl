@@ -28,7 +28,7 @@ var<private> frame: Frame;
 @group(0) @binding(6) var<storage, read> world_pos: array<vec4f>;
 @group(0) @binding(7) var<storage, read_write> records: array<RasterTri>;
 @group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>>;
-@group(0) @binding(9) var<storage, read_write> clip_list: array<u32>;
+@group(0) @binding(9) var<storage, read_write> clip_list: array<ClipEntry>;
 @group(0) @binding(10) var<storage, read_write> dispatch: array<atomic<u32>>;
 @group(0) @binding(11) var<storage, read> cluster_list: array<u32>;
 
@@ -59,7 +59,7 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         let k = atomicAdd(&status[STATUS_CLIP], 1u);
         atomicMax(&status[STATUS_CLIP_MAX], k + 1u);
         if (k < frame.clip_capacity) {
-            clip_list[k] = t;
+            clip_list[k] = ClipEntry(c0, c1, c2, t, 0u, 0u, 0u);
             grow_for_entry(DISPATCH_CLIP, k, WG_LINEAR);
         } else {
             atomicOr(&status[STATUS_FLAGS], FAIL_CLIP);

@@ -84,7 +84,8 @@ struct Hit {
 fn ray_hit(t: Tri, ndc: vec2f) -> Hit {
     let o = rays.origin.xyz + ndc.x * rays.origin_dx.xyz + ndc.y * rays.origin_dy.xyz;
     let d = rays.dir.xyz + ndc.x * rays.dir_dx.xyz + ndc.y * rays.dir_dy.xyz;
-    let q = o + (t.plane - dot(t.face_n, o)) / dot(t.face_n, d) * d - t.p0;
+    let po = t.p0 - o;      // relative to the ray's origin first: exact far from the world origin
+    let q = dot(t.face_n, po) / dot(t.face_n, d) * d - po;
     let b1 = dot(q, t.m1);
     let b2 = dot(q, t.m2);
     return Hit(vec3f(1.0 - b1 - b2, b1, b2), t.p0 + q);
@@ -100,7 +101,6 @@ struct Tri {
     p2: vec3f,
     m1: vec3f,              // dual basis of the edges p1 - p0, p2 - p0 in the triangle's plane:
     m2: vec3f,              // the barycentrics of p0 + q are dot(q, m1), dot(q, m2)
-    plane: f32,             // dot(face_n, p0)
     n0: vec3f,              // world vertex normals (zero for flat shading)
     n1: vec3f,
     n2: vec3f,
@@ -142,7 +142,6 @@ fn load_triangle(tri: u32) -> Tri {
     t.m1 = cross(e2, g) / gg;
     t.m2 = cross(g, e1) / gg;
     t.face_n = g * (inverseSqrt(gg) * select(1.0, -1.0, instances[inst].mirrored != 0u));
-    t.plane = dot(t.face_n, t.p0);
     t.double_sided = materials[t.mi].double_sided != 0u;
     t.lit = materials[t.mi].lit;
     t.ids = vec2i(i32((tri - instances[inst].tri_offset) / instances[inst].cells), i32(instances[inst].node));
@@ -233,7 +232,7 @@ fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32
 fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
     return Tri(select(t0.f, t1.f, b), select(t0.mi, t1.mi, b), select(t0.shading, t1.shading, b),
                select(t0.p0, t1.p0, b), select(t0.p1, t1.p1, b), select(t0.p2, t1.p2, b),
-               select(t0.m1, t1.m1, b), select(t0.m2, t1.m2, b), select(t0.plane, t1.plane, b),
+               select(t0.m1, t1.m1, b), select(t0.m2, t1.m2, b),
                select(t0.n0, t1.n0, b), select(t0.n1, t1.n1, b), select(t0.n2, t1.n2, b),
                select(t0.face_n, t1.face_n, b), select(t0.double_sided, t1.double_sided, b),
                Lit(select(t0.lit.color, t1.lit.color, b), select(t0.lit.specular, t1.lit.specular, b),

@@ -1,5 +1,6 @@
 // transform: model -> world for every vertex of the scene. Nothing here depends on a view:
-// setup, clip and shade compute clip coordinates from world_pos (to_clip, types.wgsl), so
+// setup computes clip coordinates from world_pos (to_clip, planes.wgsl) and shade meets
+// view rays with the triangles' planes, so
 // the renderer runs this pass only when the geometry or a node's transform changed (or
 // tessellate rewrote the displaced vertices), not for frames that move only the camera, and
 // shadow views need no pass of their own.

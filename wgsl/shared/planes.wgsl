@@ -1,10 +1,11 @@
-// Clip space: the coordinates themselves (setup, clip, shade) and the homogeneous tests
-// shared by setup and clip. Needs `frame`.
+// Clip space: the coordinates themselves (setup) and the homogeneous tests shared by setup
+// and clip. Needs `frame`.
 
 // Clip coordinates of world-space point w in the frame's view (the camera's or a shadow
-// view's). The only place they are computed: setup, clip and shade all call this on the
-// world positions that transform wrote, so a vertex gets the same bits in every pass (shared
-// edges cannot crack) and no per-view vertex pass or clip buffer is needed.
+// view's). Only setup computes them, from the world positions that transform wrote, and it
+// hands the clip pass those of the triangles it puts on the clip list (ClipEntry), so a
+// vertex has the same bits in both (shared edges cannot crack); no per-view vertex pass or
+// clip buffer is needed.
 fn to_clip(w: vec3f) -> vec4f {
     return frame.view_proj * vec4f(w, 1.0);
 }

@@ -22,6 +22,19 @@ struct Frame {
     clip_capacity: u32,     // capacity of the clip list (triangles that need clipping)
 }
 
+// A triangle on setup's clip list, with the clip coordinates setup computed for it: the clip
+// pass clips exactly those, so a vertex shared with an unclipped neighbour has the same bits
+// in both passes whatever the compiler does with to_clip in each (CLIP_ENTRY_BYTES).
+struct ClipEntry {
+    c0: vec4f,
+    c1: vec4f,
+    c2: vec4f,
+    triangle: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
 // Per-chunk constants: setup runs over triangles [start, start + count).
 struct Chunk {
     start: u32,
