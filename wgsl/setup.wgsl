@@ -2,8 +2,8 @@
 // within the chunk: non-finite check, frustum reject, then
 // either emit (snap, cull, small-triangle raster or binning; shared/emit.wgsl) or, for the
 // rare triangle that crosses the near plane or the guard band, a place on the clip list for
-// the clip pass (kept out of this hot path: a SIMD backend would run its code for every
-// triangle).
+// the clip pass, with the clip coordinates computed here (kept out of this hot path: a SIMD
+// backend would run its code for every triangle).
 // Reads: frame, chunk, cluster_list, faces, vert_instance, instances, materials, world_pos
 //        (clip coordinates from to_clip).
 // Writes: vis (small triangles), records, clip_list, status, dispatch (clip and bin_count
