@@ -1,7 +1,7 @@
 // raster_tile: one workgroup per non-empty TILE x TILE tile. Each of its TILE threads owns a
 // column of the tile, walks the tile's list once and, for each triangle whose bbox meets
-// its column, evaluates the edge functions at the tops of the column's four 4-pixel strips
-// and steps them down each strip with additions; it keeps the nearest (depth, id) per pixel
+// its column, evaluates the edge functions at the column's top and steps them down its 16
+// rows (four 4-pixel strips) with additions; it keeps the nearest (depth, id) per pixel
 // in registers and makes one visibility write per pixel (a plain store: no other thread of
 // this dispatch writes that pixel). A whole column per thread amortizes the per-entry work
 // (record fetch, bbox test, edge set-up) over 16 pixels: on lavapipe 2x faster than a
@@ -28,7 +28,6 @@
 @group(0) @binding(8) var<storage, read> status: array<u32>;
 
 const STRIP: i32 = 4;       // rows per strip; a column (TILE = 16 rows) is four strips
-const NEXT_STRIP: vec2i = vec2i(0, STRIP * i32(SUBPIXEL));
 const_assert TILE == 4u * u32(STRIP);   // main writes the column's four strips out
 
 // A triangle at the strip's 4 pixels: inside (all biased edges >= 0) and the unbiased edge
@@ -43,21 +42,47 @@ fn biases(t: RasterTri) -> vec3i {
     return vec3i(i32(edge_bias(t.v1, t.v2)), i32(edge_bias(t.v2, t.v0)), i32(edge_bias(t.v0, t.v1)));
 }
 
-// Narrow triangle: 32-bit edge functions at p, stepped by 256 (b.x - a.x) per pixel row.
-fn narrow_strip(t: RasterTri, p: vec2i) -> Strip {
-    let b = biases(t);
-    let s = 256 * vec3i(t.v2.x - t.v1.x, t.v0.x - t.v2.x, t.v1.x - t.v0.x);
-    let e = vec3i(edge32(t.v1, t.v2, p), edge32(t.v2, t.v0, p), edge32(t.v0, t.v1, p));
+// A triangle's edge functions down a column: their values at the column's top pixel
+// centre, their step per pixel row (256 (b.x - a.x)) and the top-left biases; a strip's
+// values follow by additions (the edge functions are evaluated once per column, not per
+// strip). Narrow triangles in 32 bits (exact over a tile: NARROW_EXTENT), wide ones in 64.
+struct Column32 {
+    e: vec3i,
+    s: vec3i,
+    b: vec3i,
+}
+
+struct Column64 {
+    e: vec3<i64>,
+    s: vec3<i64>,
+    b: vec3<i64>,
+}
+
+fn narrow_column(t: RasterTri, p: vec2i) -> Column32 {
+    return Column32(vec3i(edge32(t.v1, t.v2, p), edge32(t.v2, t.v0, p), edge32(t.v0, t.v1, p)),
+                    256 * vec3i(t.v2.x - t.v1.x, t.v0.x - t.v2.x, t.v1.x - t.v0.x), biases(t));
+}
+
+fn wide_column(t: RasterTri, p: vec2i) -> Column64 {
+    return Column64(vec3<i64>(edge(t.v1, t.v2, p), edge(t.v2, t.v0, p), edge(t.v0, t.v1, p)),
+                    256li * vec3<i64>(i64(t.v2.x - t.v1.x), i64(t.v0.x - t.v2.x), i64(t.v1.x - t.v0.x)),
+                    vec3<i64>(biases(t)));
+}
+
+// Strip k (rows 4k .. 4k + 3) of a column.
+fn narrow_strip(c: Column32, k: i32) -> Strip {
+    let s = c.s;
+    let e = c.e + (STRIP * k) * s;
+    let b = c.b;
     return Strip(vec4<bool>(all(e >= b), all(e + s >= b), all(e + 2 * s >= b), all(e + 3 * s >= b)),
                  vec4f(vec4i(e.y, e.y + s.y, e.y + 2 * s.y, e.y + 3 * s.y)),
                  vec4f(vec4i(e.z, e.z + s.z, e.z + 2 * s.z, e.z + 3 * s.z)));
 }
 
-// Wide triangle: the same in 64 bits.
-fn wide_strip(t: RasterTri, p: vec2i) -> Strip {
-    let b = vec3<i64>(biases(t));
-    let s = 256li * vec3<i64>(i64(t.v2.x - t.v1.x), i64(t.v0.x - t.v2.x), i64(t.v1.x - t.v0.x));
-    let e = vec3<i64>(edge(t.v1, t.v2, p), edge(t.v2, t.v0, p), edge(t.v0, t.v1, p));
+fn wide_strip(c: Column64, k: i32) -> Strip {
+    let s = c.s;
+    let e = c.e + i64(STRIP * k) * s;
+    let b = c.b;
     return Strip(vec4<bool>(all(e >= b), all(e + s >= b), all(e + 2li * s >= b), all(e + 3li * s >= b)),
                  vec4f(f32(e.y), f32(e.y + s.y), f32(e.y + 2li * s.y), f32(e.y + 3li * s.y)),
                  vec4f(f32(e.z), f32(e.z + s.z), f32(e.z + 2li * s.z), f32(e.z + 3li * s.z)));
@@ -114,9 +139,6 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid:
         return;
     }
     let p0 = pixel_centre(x, y0);
-    let p1 = p0 + NEXT_STRIP;
-    let p2 = p1 + NEXT_STRIP;
-    let p3 = p2 + NEXT_STRIP;
     var b0 = array<vec2u, 4>();
     var b1 = array<vec2u, 4>();
     var b2 = array<vec2u, 4>();
@@ -125,20 +147,22 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid:
     for (var j = first; j < first + tile_fill[tile]; j++) {
         let t = records[tile_list[j]];
         if (in_column(t, x)) {
-            keep_strip(narrow_strip(t, p0), t, &b0);
-            keep_strip(narrow_strip(t, p1), t, &b1);
-            keep_strip(narrow_strip(t, p2), t, &b2);
-            keep_strip(narrow_strip(t, p3), t, &b3);
+            let c = narrow_column(t, p0);
+            keep_strip(narrow_strip(c, 0), t, &b0);
+            keep_strip(narrow_strip(c, 1), t, &b1);
+            keep_strip(narrow_strip(c, 2), t, &b2);
+            keep_strip(narrow_strip(c, 3), t, &b3);
         }
     }
     let end = first + tile_count[tile];
     for (var j = end - tile_wide[tile]; j < end; j++) {
         let t = records[tile_list[j]];
         if (in_column(t, x)) {
-            keep_strip(wide_strip(t, p0), t, &b0);
-            keep_strip(wide_strip(t, p1), t, &b1);
-            keep_strip(wide_strip(t, p2), t, &b2);
-            keep_strip(wide_strip(t, p3), t, &b3);
+            let c = wide_column(t, p0);
+            keep_strip(wide_strip(c, 0), t, &b0);
+            keep_strip(wide_strip(c, 1), t, &b1);
+            keep_strip(wide_strip(c, 2), t, &b2);
+            keep_strip(wide_strip(c, 3), t, &b3);
         }
     }
     write_strip(x, y0, b0);
