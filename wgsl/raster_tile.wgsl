@@ -108,6 +108,16 @@ fn keep_strip(s: Strip, t: RasterTri, best: ptr<function, array<vec2u, 4>>) {
     keep(s, 3, t, best);
 }
 
+// Keep t's fragments in the column's four strips (s0..s3: narrow_strip or wide_strip).
+fn keep_column(s0: Strip, s1: Strip, s2: Strip, s3: Strip, t: RasterTri,
+               b0: ptr<function, array<vec2u, 4>>, b1: ptr<function, array<vec2u, 4>>,
+               b2: ptr<function, array<vec2u, 4>>, b3: ptr<function, array<vec2u, 4>>) {
+    keep_strip(s0, t, b0);
+    keep_strip(s1, t, b1);
+    keep_strip(s2, t, b2);
+    keep_strip(s3, t, b3);
+}
+
 // Whether column x can meet t at all (its pixel bbox; the tile's rows always do, or it
 // would not be on the tile's list).
 fn in_column(t: RasterTri, x: i32) -> bool {
@@ -148,10 +158,8 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid:
         let t = records[tile_list[j]];
         if (in_column(t, x)) {
             let c = narrow_column(t, p0);
-            keep_strip(narrow_strip(c, 0), t, &b0);
-            keep_strip(narrow_strip(c, 1), t, &b1);
-            keep_strip(narrow_strip(c, 2), t, &b2);
-            keep_strip(narrow_strip(c, 3), t, &b3);
+            keep_column(narrow_strip(c, 0), narrow_strip(c, 1), narrow_strip(c, 2), narrow_strip(c, 3),
+                        t, &b0, &b1, &b2, &b3);
         }
     }
     let end = first + tile_count[tile];
@@ -159,10 +167,8 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid:
         let t = records[tile_list[j]];
         if (in_column(t, x)) {
             let c = wide_column(t, p0);
-            keep_strip(wide_strip(c, 0), t, &b0);
-            keep_strip(wide_strip(c, 1), t, &b1);
-            keep_strip(wide_strip(c, 2), t, &b2);
-            keep_strip(wide_strip(c, 3), t, &b3);
+            keep_column(wide_strip(c, 0), wide_strip(c, 1), wide_strip(c, 2), wide_strip(c, 3),
+                        t, &b0, &b1, &b2, &b3);
         }
     }
     write_strip(x, y0, b0);
