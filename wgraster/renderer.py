@@ -321,9 +321,10 @@ class Renderer:
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("shade_grid", 32, _STORAGE | wgpu.BufferUsage.INDIRECT)
-        # shade's two lists of row blocks (it reads past their ends as 0)
-        for name in ("pixel_blocks", "coherent_blocks"):
-            self._buffer(name, row_blocks(width, height) * 4, exact=True)
+        # shade's two lists of row blocks (it reads past their ends as 0): 1 + block index,
+        # and for coherent blocks a CoherentBlock (shared/outputs.wgsl)
+        self._buffer("pixel_blocks", row_blocks(width, height) * 4, exact=True)
+        self._buffer("coherent_blocks", row_blocks(width, height) * pk.COHERENT_BLOCK_BYTES, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos", "clusters",
                      "world_normal", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):

@@ -7,8 +7,9 @@
 // of 8 pixels) a block is read as 4 vec4 loads and written as 2 vec4 stores per 32-bit
 // output: on a CPU backend each load or store instruction costs about the same whatever
 // its width, and this pass touches every pixel.
-// Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks,
-//        coherent_blocks (1 + block index; cleared to 0 beforehand), dispatch (the
+// Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks
+//        (1 + block index), coherent_blocks (CoherentBlock: 1 + block index, the block's
+//        triangles and which pixels show which; both lists cleared to 0 beforehand), dispatch (the
 //        shade_grid buffer, named for grow_grid: the two grids and list lengths at
 //        GRID_PIXELS and GRID_COHERENT).
 #import types
@@ -20,7 +21,7 @@
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(2) var<storage, read_write> pixel_blocks: array<u32>;
 @group(0) @binding(3) var<storage, read_write> dispatch: array<atomic<u32>>;
-@group(0) @binding(9) var<storage, read_write> coherent_blocks: array<u32>;
+@group(0) @binding(9) var<storage, read_write> coherent_blocks: array<CoherentBlock>;
 #ifdef ALIGNED_ROWS
 @group(0) @binding(1) var<storage, read> vis: array<vec4u>;             // two keys each
 @group(0) @binding(4) var<storage, read_write> out_color: array<vec4u>;
@@ -71,38 +72,43 @@ fn write_background(p0: u32, count: u32) {
 #endif
 }
 
-// What a block shows so far: whether any pixel is covered, and whether its covered pixels
-// show at most two triangles (id keys `first` and `second`).
+// What a block shows so far: which pixels are covered (bit k: pixel k of the block), and
+// whether its covered pixels show at most two triangles: id keys `first` (the leftmost
+// covered pixel's) and `second`, and the pixels that show another triangle than `first`.
 struct Seen {
-    covered: bool,
+    covered: u32,
     few: bool,
     first: u32,
     second: u32,
+    other: u32,
 }
 
-fn see(seen: ptr<function, Seen>, key: vec2u) {
+fn see(seen: ptr<function, Seen>, key: vec2u, k: u32) {
     if (key.y != 0u) {
-        if (!(*seen).covered) {
+        if ((*seen).covered == 0u) {
             (*seen).first = key.x;
             (*seen).second = key.x;
         } else if (key.x != (*seen).first) {
             (*seen).few = (*seen).few && (key.x == (*seen).second || (*seen).second == (*seen).first);
             (*seen).second = key.x;
+            (*seen).other |= 1u << k;
         }
-        (*seen).covered = true;
+        (*seen).covered |= 1u << k;
     }
 }
 
-// Append block b to the coherent list or the pixel list, growing its grid.
-fn list_block(b: u32, coherent_block: bool) {
-    let grid = select(GRID_PIXELS, GRID_COHERENT, coherent_block);
+// Append block b to the coherent list (with what shade needs of it, so that shade does not
+// read its keys again) or the pixel list, growing that list's grid.
+fn list_block(b: u32, seen: Seen) {
+    let grid = select(GRID_PIXELS, GRID_COHERENT, seen.few);
     let k = atomicAdd(&dispatch[grid + 3u], 1u);
-    if (coherent_block) {
-        coherent_blocks[k] = b + 1u;
+    if (seen.few) {
+        coherent_blocks[k] = CoherentBlock(b + 1u, ~seen.first, ~seen.second,
+                                           seen.covered | (seen.other << SHADE_BLOCK));
     } else {
         pixel_blocks[k] = b + 1u;
     }
-    grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, coherent_block));
+    grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, seen.few));
 }
 
 @compute @workgroup_size(64)
@@ -114,20 +120,20 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let origin = block_origin(b);
     let p0 = origin.y * frame.size.x + origin.x;
     let count = min(SHADE_BLOCK, frame.size.x - origin.x);
-    var seen = Seen(false, true, 0u, 0u);
+    var seen = Seen(0u, true, 0u, 0u, 0u);
 #ifdef ALIGNED_ROWS
     for (var k = 0u; k < SHADE_BLOCK / 2u; k++) {
         let keys = vis[p0 / 2u + k];
-        see(&seen, keys.xy);
-        see(&seen, keys.zw);
+        see(&seen, keys.xy, 2u * k);
+        see(&seen, keys.zw, 2u * k + 1u);
     }
 #else
     for (var p = p0; p < p0 + count; p++) {
-        see(&seen, vis[p]);
+        see(&seen, vis[p], p - p0);
     }
 #endif
-    if (seen.covered) {
-        list_block(b, seen.few);    // shade writes all of the block's pixels
+    if (seen.covered != 0u) {
+        list_block(b, seen);    // shade writes all of the block's pixels
     } else {
         write_background(p0, count);
     }

@@ -9,11 +9,11 @@
 //   branch a lane takes, so the modes only choose the inputs): flat lights the face
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
-// Reads: frame, rays, vis, faces, vert_instance, instances, materials, lights, world_pos,
+// Reads: frame, rays, vis (the pixel list's variant), faces, vert_instance, instances, materials, lights, world_pos,
 //        world_normal, vertex_color,
 //        shadow_views, shadow_maps, uvs, textures, texels,
-//        blocks (coherent_blocks or pixel_blocks: 1 + block index per entry, 0 past the
-//        end; the grid comes from background).
+//        blocks (coherent_blocks: CoherentBlock entries, or pixel_blocks: 1 + block index
+//        per entry; 0 past the end; the grid comes from background).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
 //   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
 //   barycentrics at the neighbouring pixel centres.
@@ -53,7 +53,11 @@
 @group(0) @binding(17) var<storage, read> uvs: array<vec2f>;
 @group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(19) var<storage, read> texels: array<vec4f>;
+#ifdef COHERENT
+@group(0) @binding(20) var<storage, read> blocks: array<CoherentBlock>;
+#else
 @group(0) @binding(20) var<storage, read> blocks: array<u32>;
+#endif
 // The camera's view rays, a uniform binding of their own (the frame buffer's second half)
 // rather than fields of `frame`: lavapipe (Mesa 22.3) can inline a uniform buffer's values
 // into a pass and then recompiles the pass at every dispatch after they were rewritten,
@@ -219,11 +223,10 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
                 -(frame.view * vec4f(pos, 1.0)).z, n, t.ids);
 }
 
-// thread -> entry of background's list (1 + block index), 0 past the list's end (the grid
-// covers whole workgroups, and whole rows of them once it has more than one row)
-fn listed_block(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
-    let i = workgroup_index(wid, nwg) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
-    return select(0u, blocks[min(i, arrayLength(&blocks) - 1u)], i < arrayLength(&blocks));
+// thread -> its place in background's list (the grid covers whole workgroups, and whole
+// rows of them once it has more than one row: places past the list's end hold entry 0)
+fn list_index(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
+    return workgroup_index(wid, nwg) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
 }
 
 #ifdef COHERENT
@@ -244,49 +247,33 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
 
 // Coherent blocks (covered pixels show at most two triangles): one thread per block, which
 // gathers each triangle once and writes each pixel of the block (shaded where covered, the
-// background's outputs elsewhere).
+// background's outputs elsewhere). Which pixel shows which triangle comes with the list
+// entry (background found it), so the block's keys are not read again.
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     load_constants();
-    let entry = listed_block(lid, wid, nwg, 1u);
-    if (entry == 0u) {
+    let i = list_index(lid, wid, nwg, 1u);
+    if (i >= arrayLength(&blocks)) {
+        return;
+    }
+    let block = blocks[i];
+    if (block.entry == 0u) {
         return;     // past the end of the list
     }
-    let origin = block_origin(entry - 1u);
+    let origin = block_origin(block.entry - 1u);
     let x0 = origin.x;
     let y = origin.y;
-    // the block's triangles: `first` is the leftmost covered pixel's, `second` any other
-    var first = 0u;
-    var second = 0u;
-    // bit k: pixel x0 + k shows geometry / shows `second` (bit masks, not bool arrays: a CPU
-    // backend keeps an array indexed by a loop counter in memory)
-    var covered = 0u;
-    var shows_second = 0u;
-    for (var k = 0u; k < SHADE_BLOCK; k++) {
-        if (x0 + k < frame.size.x) {
-            let key = vis[y * frame.size.x + x0 + k];
-            if (key.y != 0u) {
-                if (covered == 0u) {
-                    first = ~key.x;
-                    second = first;
-                }
-                covered |= 1u << k;
-                let other = ~key.x != first;
-                shows_second |= select(0u, 1u << k, other);
-                second = select(second, ~key.x, other);
-            }
-        }
-    }
-    let t0 = load_triangle(first);
+    let t0 = load_triangle(block.first);
     var t1 = t0;
-    if (second != first) {
-        t1 = load_triangle(second);     // the loads are skipped in lanes of one-triangle blocks
+    if (block.second != block.first) {
+        t1 = load_triangle(block.second);   // the loads are skipped in lanes of one-triangle blocks
     }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (x0 + k < frame.size.x) {
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), pick(t0, t1, (shows_second & (1u << k)) != 0u),
-                        (covered & (1u << k)) != 0u);
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y),
+                        pick(t0, t1, (block.pixels & (1u << (SHADE_BLOCK + k))) != 0u),
+                        (block.pixels & (1u << k)) != 0u);
         }
     }
 }
@@ -296,7 +283,8 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     load_constants();
-    let entry = listed_block(lid, wid, nwg, SHADE_BLOCK);
+    let i = list_index(lid, wid, nwg, SHADE_BLOCK);
+    let entry = select(0u, blocks[min(i, arrayLength(&blocks) - 1u)], i < arrayLength(&blocks));
     if (entry == 0u) {
         return;     // past the end of the list
     }

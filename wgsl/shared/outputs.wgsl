@@ -21,6 +21,20 @@ fn block_origin(b: u32) -> vec2u {
     return vec2u((b % row_blocks()) * SHADE_BLOCK, b / row_blocks());
 }
 
+// An entry of the coherent list, filled by background: `entry` is 1 + the block index (0 past
+// the end of the list), `first` and `second` the triangles its covered pixels show (the
+// same one twice for a one-triangle block; `first` the leftmost covered pixel's), and bit
+// k of `pixels` says whether pixel k of the block is covered, bit SHADE_BLOCK + k whether
+// it shows `second` (bit masks: a CPU backend keeps arrays indexed by a loop counter in
+// memory).
+struct CoherentBlock {
+    entry: u32,
+    first: u32,
+    second: u32,
+    pixels: u32,
+}
+const_assert 2u * SHADE_BLOCK <= 32u;
+
 // words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
 // blocks) the grid's x, y, z and the list's length
 const GRID_PIXELS: u32 = 0u;
