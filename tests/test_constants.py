@@ -128,3 +128,13 @@ def test_host_constant_matches_the_shaders(name):
     else:
         assert type(host) is int and host == wgsl, f"{name}: host {hosts}, {where}: {wgsl}"
         assert typ != "u32" or host >= 0
+
+
+def test_valued_defines_select_variants_and_set_override_constants():
+    """A ``NAME=VALUE`` define turns on ``#ifdef NAME`` and sets the pipeline constant NAME;
+    plain defines set no constant."""
+    from wgraster.shaders import override_constants, preprocess_source
+    src = "#ifdef N\noverride N: u32;\n#else\nconst N: u32 = 9u;\n#endif\n#ifndef N\nnever\n#endif\n"
+    assert preprocess_source(src, frozenset({"N=3", "FLAG"})) == "override N: u32;\n"
+    assert preprocess_source(src) == "const N: u32 = 9u;\nnever\n"
+    assert override_constants(frozenset({"N=3", "FLAG"})) == {"N": 3.0}

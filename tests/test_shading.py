@@ -343,6 +343,62 @@ def test_flat_shading_per_face(renderer):
 
 
 # ---------------------------------------------------------------------------------------------
+# 6b. Light counts: few lights are compiled for their count, more loop; both as the model
+# ---------------------------------------------------------------------------------------------
+
+def _lights(count: int) -> list:
+    """Ambient plus ``count`` lights, directional and point by turns, of different colours."""
+    lights = [wr.AmbientLight((1.0, 1.0, 1.0), 0.2)]
+    for i in range(count):
+        color = (0.3 + 0.1 * i, 0.9 - 0.1 * i, 0.5)
+        if i % 2:
+            lights.append(wr.PointLight((0.4 * i - 1.0, 0.3, 1.2), color=color, intensity=0.8))
+        else:
+            lights.append(wr.DirectionalLight((0.2 * i - 0.5, 0.3, -1.0), color=color, intensity=0.4))
+    return lights
+
+
+@pytest.mark.parametrize("count", [0, 1, 2, 4, 5, 7])
+def test_every_light_count_shades_as_the_model(renderer, count):
+    """Counts up to FIXED_LIGHT_COUNTS compile the lighting code for that count (a loop of
+    known length), more use the loop over the frame's count: each lights the plane as the
+    model says, Phong per pixel (a specular lobe from every light)."""
+    from wgraster.renderer import FIXED_LIGHT_COUNTS, lighting_defines
+    lights = _lights(count)
+    fixed = {d for d in lighting_defines(lights) if d.startswith("LIGHT_COUNT=")}
+    assert fixed == ({f"LIGHT_COUNT={count}"} if count <= FIXED_LIGHT_COUNTS else set())
+    cam = _top_camera(3.0, 64)
+    mat = wr.Material(color=(0.7, 0.6, 0.9), ka=0.5, kd=0.7, ks=0.3, shininess=12.0)
+    frame = _render(renderer, _quad(2.0), mat, lights, cam, outputs=("color", "color_linear"))
+    p = _plane_points(cam)
+    n = np.broadcast_to([0.0, 0.0, 1.0], p.shape)
+    want = an.illuminate(mat, lights, p.reshape(-1, 3), n.reshape(-1, 3),
+                         an.view_dirs(cam, p.reshape(-1, 3))).reshape(p.shape)
+    np.testing.assert_allclose(frame.color_linear[..., :3], want, rtol=1e-4, atol=1e-6)
+    _assert_bytes_match(frame.color[..., :3], want, np.ones(p.shape[:2], bool))
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
+def test_fixed_light_counts_give_the_loops_bytes(renderer, monkeypatch, shading):
+    """A frame compiled for its light count and the same frame through the loop (the fixed
+    counts switched off) give the same bytes, in shade and in Gouraud's light_vertices."""
+    import wgraster.renderer as renderer_module
+    v, f = an.icosphere(3)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(v, f, normals=v),
+              wr.Material(color=(0.8, 0.5, 0.3), ks=0.5, shininess=20.0, shading=shading))
+    for light in _lights(3):
+        scene.add(light)
+    cam = wr.Camera.look_at((0.4, 0.5, 3.0), (0, 0, 0), fov_y=45.0, width=96, height=80)
+    fixed = renderer.render(scene, cam, outputs=("color", "color_linear"))
+    monkeypatch.setattr(renderer_module, "FIXED_LIGHT_COUNTS", -1)
+    looped = renderer.render(scene, cam, outputs=("color", "color_linear"))
+    assert np.ptp(fixed.color[..., :3]) > 100
+    np.testing.assert_array_equal(fixed.color, looped.color)
+    np.testing.assert_array_equal(fixed.color_linear, looped.color_linear)
+
+
+# ---------------------------------------------------------------------------------------------
 # 7. Normal, depth and id buffers
 # ---------------------------------------------------------------------------------------------
 

@@ -27,9 +27,9 @@ import wgpu
 from . import packing as pk
 from .camera import Camera
 from .cli import parse_size
-from .renderer import HOST_TIMINGS, Renderer
+from .renderer import HOST_TIMINGS, Renderer, lighting_defines
 from .scene import AmbientLight, DirectionalLight, Material, Mesh, Scene
-from .shaders import preprocess_source
+from .shaders import override_constants, preprocess_source
 from .transforms import translate
 
 Size = tuple[int, int]
@@ -173,10 +173,6 @@ fn fs_main(v: Varyings, @builtin(front_facing) front: bool) -> @location(0) vec4
 """
 
 
-def _render_shader_source() -> str:
-    # No defines: directional and ambient lights only, the variant wgraster compiles for the
-    # benchmark's scenes too (point / spot / area light code is compiled in only when used).
-    return preprocess_source(_RENDER_WGSL)
 
 
 def _align(n: int, a: int) -> int:
@@ -199,25 +195,35 @@ class RenderPipelineBaseline:
                     for b in (1, 2)]
         entries.append({"binding": 3, "visibility": stages, "buffer": {"type": "uniform"}})  # lights
         self.group_layout = device.create_bind_group_layout(entries=entries)
-        layout = device.create_pipeline_layout(bind_group_layouts=[self.group_layout])
-        module = device.create_shader_module(label="bench_render", code=_render_shader_source())
-        self.pipelines = {cull: self._pipeline(module, layout, cull) for cull in ("back", "none")}
+        self.layout = device.create_pipeline_layout(bind_group_layouts=[self.group_layout])
+        # per set of lighting defines, as wgraster's own (its directional and ambient lights
+        # only, and their count fixed, for the benchmark's scenes): pipeline per cull mode
+        self._variants: dict[frozenset[str], dict[str, wgpu.GPURenderPipeline]] = {}
+        self.pipelines: dict[str, wgpu.GPURenderPipeline] = {}
         self._buffers: list[wgpu.GPUBuffer] = []
         self._size: Size | None = None
 
-    def _pipeline(self, module, layout, cull: str) -> wgpu.GPURenderPipeline:
+    def _compile(self, defines: frozenset[str]) -> dict[str, wgpu.GPURenderPipeline]:
+        if defines not in self._variants:
+            module = self.device.create_shader_module(
+                label="bench_render", code=preprocess_source(_RENDER_WGSL, defines))
+            self._variants[defines] = {cull: self._pipeline(module, cull, override_constants(defines))
+                                       for cull in ("back", "none")}
+        return self._variants[defines]
+
+    def _pipeline(self, module, cull: str, constants: dict[str, float]) -> wgpu.GPURenderPipeline:
         vertex_buffers = [
             {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]},
             {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 1}]},
             {"array_stride": 4, "attributes": [{"format": "uint32", "offset": 0, "shader_location": 2}]},
         ]
         return self.device.create_render_pipeline(
-            layout=layout,
+            layout=self.layout,
             vertex={"module": module, "entry_point": "vs_main", "buffers": vertex_buffers},
             primitive={"topology": "triangle-list", "front_face": "ccw", "cull_mode": cull},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True,
                            "depth_compare": "less"},
-            fragment={"module": module, "entry_point": "fs_main",
+            fragment={"module": module, "entry_point": "fs_main", "constants": constants,
                       "targets": [{"format": "rgba8unorm"}]},
         )
 
@@ -229,6 +235,7 @@ class RenderPipelineBaseline:
     def load(self, scene: Scene) -> None:
         """Upload the scene's geometry, instances, materials and lights (once per scene)."""
         self.release()
+        self.pipelines = self._compile(lighting_defines(scene.lights))
         nodes = [n for n in scene.nodes if n.mesh is not None]
         materials: list[Material] = []
         mat_index: dict[int, int] = {}

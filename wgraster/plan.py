@@ -177,8 +177,8 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
     ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics).
     ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
-    ``SPOT_LIGHTS``, ``DETAIL``); shading
-    passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
+    ``SPOT_LIGHTS``, ``DETAIL``, and ``LIGHT_COUNT=n`` for a small fixed number of lights);
+    shading passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
     ``generated``: vertices the tessellate pass computes (geometric displacement) first.
     ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
     ``cluster_culling``: clusters of triangles that face away from the camera or lie outside

@@ -15,7 +15,7 @@ from .clusters import CLUSTER, cluster_bounds, similarity_scale
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
 from .plan import Clear, Copy, Dispatch, ShadowMap, Step, build_plan, row_blocks
-from .scene import AreaLight, Material, PointLight, Scene, SpotLight
+from .scene import AmbientLight, AreaLight, Light, Material, PointLight, Scene, SpotLight
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
 from .tessellation import tessellate
@@ -31,6 +31,24 @@ TOTAL = "total"
 HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
 
 # output name -> (buffer, bytes per pixel)
+# Light counts (besides ambient lights) for which the lighting code is compiled with a fixed
+# count (LIGHT_COUNT): one pipeline per count, a loop of unknown length above it.
+FIXED_LIGHT_COUNTS = 4
+
+
+def lighting_defines(lights: Iterable[Light]) -> frozenset[str]:
+    """Defines of the lighting code (lighting.wgsl) for a frame with these lights: the code of
+    point, spot and area lights compiled in only when the frame has them (a CPU backend would
+    run it for every light), and the number of lights fixed when it is small."""
+    lights = list(lights)
+    count = sum(not isinstance(li, AmbientLight) for li in lights)
+    return frozenset(
+        ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in lights) else set()) |
+        ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in lights) else set()) |
+        ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in lights) else set()) |
+        ({f"LIGHT_COUNT={count}"} if count <= FIXED_LIGHT_COUNTS else set()))
+
+
 _OUT_BUFFERS = {
     "color": ("out_color", 4), "color_linear": ("out_linear", 16), "depth": ("out_depth", 4),
     "normal": ("out_normal", 12), "triangle_id": ("out_ids", 8), "instance_id": ("out_ids", 8),
@@ -478,12 +496,8 @@ class Renderer:
                 self._buffer("vertex_color", self._num_vertices * 32, exact=True)
             else:
                 self._release("vertex_color")
-            features = frozenset(
-                ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in scene.lights) else set()) |
-                ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in scene.lights)
-                 else set()) |
-                ({"SPOT_LIGHTS"} if any(isinstance(li, SpotLight) for li in scene.lights) else set()) |
-                ({"DETAIL"} if any(m.uses_textures for m in mats) else set()))
+            features = lighting_defines(scene.lights) | (
+                {"DETAIL"} if any(m.uses_textures for m in mats) else set())
             steps = build_plan(self._num_vertices, chunks, w, h, self.info.vis64, frozenset(out_buffers),
                                gouraud, maps, features, self._num_generated, self.occlusion_culling,
                                self.cluster_culling, single_instance=len(mats) == 1,

@@ -2,7 +2,9 @@
 
 Each pass is one file in ``wgsl/``; shared structs and helpers live in ``wgsl/shared/`` and
 are pulled in with ``#import name``. ``#ifdef NAME`` / ``#ifndef NAME`` / ``#else`` /
-``#endif`` select variants from a set of defines (for example ``VIS64``).
+``#endif`` select variants from a set of defines (for example ``VIS64``). A define of the form
+``NAME=VALUE`` also sets the pipeline-overridable constant ``NAME`` (a WGSL ``override``
+declaration the source keeps inside ``#ifdef NAME``) to VALUE when the pipeline is created.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Pa
     """The same for WGSL source text (for example a custom pass that imports shared files)."""
     seen: set[str] = set()
     out: list[str] = []
+    names = {d.partition("=")[0] for d in defines}
 
     def include(source: str, path: str) -> None:
         active: list[bool] = []  # one entry per open #if: whether its branch is kept
@@ -55,9 +58,9 @@ def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Pa
                 continue
             word, arg = m.groups()
             if word == "ifdef":
-                active.append(arg in defines)
+                active.append(arg in names)
             elif word == "ifndef":
-                active.append(arg not in defines)
+                active.append(arg not in names)
             elif word == "else":
                 if not active:
                     raise ShaderError(f"{path}:{lineno}: #else without #ifdef")
@@ -77,6 +80,11 @@ def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Pa
     return "\n".join(out) + "\n"
 
 
+def override_constants(defines: frozenset[str]) -> dict[str, float]:
+    """The pipeline-overridable constants that ``NAME=VALUE`` defines set."""
+    return {name: float(value) for name, _, value in (d.partition("=") for d in defines) if value}
+
+
 class PipelineCache:
     """Compiled compute pipelines of one device, keyed by (pass name, defines)."""
 
@@ -93,8 +101,8 @@ class PipelineCache:
             code = preprocess(name, defines, self.root)
             module = self.device.create_shader_module(label=name, code=code)
             pipeline = self.device.create_compute_pipeline(
-                label=name, layout=self._layout(code), compute={"module": module, "entry_point": "main"}
-            )
+                label=name, layout=self._layout(code),
+                compute={"module": module, "entry_point": "main", "constants": override_constants(defines)})
             self._pipelines[key] = pipeline
             self.compiled += 1
         return pipeline

@@ -119,13 +119,29 @@ fn light_visibility(li: u32, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     return vis;
 }
 
+// The frame's lights, besides ambient ones. The renderer compiles frames with few lights
+// for their count (LIGHT_COUNT, a pipeline constant): a CPU backend unrolls a loop of known
+// length, and can then keep a coherent block's light loads out of its pixel loop, where the
+// mere presence of a loop of unknown length costs it (coherent shade at 1080p, one light:
+// 27.7 -> 22.8 ms on ico4).
+#ifdef LIGHT_COUNT
+override LIGHT_COUNT: u32;
+fn light_count() -> u32 {
+    return LIGHT_COUNT;
+}
+#else
+fn light_count() -> u32 {
+    return frame.num_lights;
+}
+#endif
+
 // Linear radiance leaving point p with unit shading normal n towards the viewer. Shadows are
 // looked up at ps (the pixel's point; p itself except for flat shading's centroid) with
 // geometric normal ng, used to offset the lookup off the surface.
 fn illuminate(m: Lit, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);
     var c = m.emission.rgb + m.ka * m.color.rgb * frame.ambient.rgb;
-    for (var i = 0u; i < frame.num_lights; i++) {
+    for (var i = 0u; i < light_count(); i++) {
 #ifdef AREA_LIGHTS
         if (lights[i].kind == LIGHT_AREA) {
             let to_light = normalize(lights[i].position.xyz - ps);
