@@ -85,7 +85,7 @@ def test_shade_grid_with_two_rows_of_workgroups(renderer):
     scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
     f = renderer.render(scene, ndc_camera(w, h), outputs=("color", "triangle_id"))
     grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
-    assert grid[3] == w // 8 * h and grid[7] == 0          # all on the pixel list
+    assert grid[3] == w // 8 * h and grid[7] == grid[11] == 0      # all on the pixel list
     assert grid[1] == 2                                     # two rows of workgroups
     assert (f.triangle_id >= 0).all()
     sliver = (np.arange(w) // 2)[None, :]

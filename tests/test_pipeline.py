@@ -380,10 +380,11 @@ def test_empty_scene_renders_background(renderer):
     assert np.isinf(f.depth).all() and (f.triangle_id == -1).all() and (f.normal == 0).all()
 
 
-def shade_lists(renderer) -> tuple[int, int]:
-    """Lengths of the pixel list and the coherent list of the last frame's background pass."""
+def shade_lists(renderer) -> tuple[int, int, int]:
+    """Lengths of the pixel list, the coherent list and the pair list of the last frame's
+    background pass."""
     grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
-    return int(grid[3]), int(grid[7])
+    return int(grid[3]), int(grid[7]), int(grid[11])
 
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
@@ -432,11 +433,11 @@ def tiny_triangle(x: int, y: int, clockwise: bool = False) -> np.ndarray:
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
-    """background puts an 8-pixel block whose covered pixels show at most two triangles on
-    the coherent list (one thread per block, each triangle gathered once) and any other on
-    the pixel list: one tiny triangle in front of a pixel keeps its block coherent, a second
-    one in the same block moves it to the pixel list, and neither changes how the block's
-    other pixels, or the first tiny triangle's, are shaded."""
+    """background puts an 8-pixel block whose covered pixels show one triangle on the
+    coherent list, one that shows two on the pair list (one thread per block, each triangle
+    gathered once) and any other on the pixel list: one tiny triangle in front of a pixel
+    moves its block to the pair list, a second one in the same block to the pixel list, and
+    neither changes how the block's other pixels, or the first tiny triangle's, are shaded."""
     big = np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])
 
     renderer = request.getfixturevalue(which)
@@ -448,9 +449,9 @@ def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         lit.append(renderer.render(scene, ndc_camera(64, 16), outputs=("color_linear", "triangle_id")))
         lists.append(shade_lists(renderer))
-    # 8 x 16 blocks, all coherent with big alone and with one tiny triangle; the second puts
-    # the block of pixels 8..15 of row 5 (and no other) on the pixel list
-    assert lists[0] == (0, 128) and lists[1] == (0, 128) and lists[2] == (1, 127)
+    # 8 x 16 blocks, all coherent with big alone; one tiny triangle puts the block of pixels
+    # 8..15 of row 5 (and no other) on the pair list, the second on the pixel list
+    assert lists[0] == (0, 128, 0) and lists[1] == (0, 127, 1) and lists[2] == (1, 127, 0)
     ids = lit[2].triangle_id
     assert ids[5, 13] == 1 and ids[5, 10] == 2 and (ids[5, 8:16] == 0).sum() == 6
     assert (lit[1].triangle_id == 1).sum() == 1 and (ids > 0).sum() == 2
@@ -486,7 +487,7 @@ def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
         lists.append(shade_lists(renderer))
-    assert lists == [(0, 128), (1, 127)]
+    assert lists == [(0, 127, 1), (1, 127, 0)]
     two, three = frames
     assert two.instance_id[5, 13] == 1 and three.instance_id[5, 10] == 2
     assert not np.array_equal(two.color[5, 13], two.color[5, 12])
@@ -499,7 +500,7 @@ def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which):
-    """A coherent block's thread shades its pixels one after another: the relief hit (and
+    """A pair block's thread shades its pixels one after another: the relief hit (and
     its self-shadowing) of a relief-mapped pixel must not carry over to the next pixel of
     the block when that one shows a plain triangle. Tiny plain triangles sit in blocks of a
     big relief-mapped triangle lit at a grazing angle; they must shade as they do when a third
@@ -524,7 +525,7 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
         scene.add(wr.DirectionalLight(direction=(1, 0.3, -0.4), intensity=2.0))
         frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
         lists.append(shade_lists(renderer))
-    assert lists == [(0, 128), (8, 120)]
+    assert lists == [(0, 120, 8), (8, 120, 0)]
     assert all(frames[0].instance_id[y, x] == 1 for x, y in spots)
     for x, y in spots:
         assert frames[0].color_linear[y, x].tobytes() == frames[1].color_linear[y, x].tobytes(), (x, y)

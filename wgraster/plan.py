@@ -39,7 +39,8 @@ DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transform, cull_clusters,
                         # clip, bin_count, bin_scatter, light_vertices, background)
 SHADE_BLOCK = 8         # pixels per row block of shade (SHADE_BLOCK in shared/outputs.wgsl)
-GRID_PIXELS, GRID_COHERENT = 0, 4   # shade's two grids in the shade_grid buffer (outputs.wgsl)
+# shade's three grids and list lengths in the shade_grid buffer (outputs.wgsl)
+GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_WORDS = 0, 4, 8, 12
 MAX_GROUPS = 65535
 
 
@@ -224,21 +225,21 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [
         Clear("shade_grid"),
-        Clear("pixel_blocks"),
-        Clear("coherent_blocks"),
         Dispatch("background", out_defines | ({"ALIGNED_ROWS"} if width % SHADE_BLOCK == 0 else set()), ((
             Bind("frame"), Bind("vis"), Bind("pixel_blocks"), Bind("shade_grid"), Bind("out_color"),
             *out_binds, Bind("coherent_blocks")),), linear_grid(row_blocks(width, height))),
     ]
-    # coherent blocks one thread per block (COHERENT), the others one thread per pixel
+    # coherent and pair blocks one thread per block (COHERENT, PAIRS), the others one thread
+    # per pixel
     for variant, blocks, grid in ((frozenset({"COHERENT"}), "coherent_blocks", GRID_COHERENT),
+                                  (frozenset({"COHERENT", "PAIRS"}), "coherent_blocks", GRID_PAIRS),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
         steps.append(Dispatch("shade", out_defines | lighting | variant | instance, ((
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
             Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
             Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
             *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
-            Bind(blocks), Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)),),
+            Bind(blocks), Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES), Bind("shade_grid")),),
             indirect=("shade_grid", 4 * grid)))
     return steps
 

@@ -1,17 +1,18 @@
 // background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). A block that
-// holds any geometry goes on one of shade's two lists, growing that list's indirect grid
-// (the coherent list when its covered pixels show at most two triangles, else the pixel
-// list), and shade writes all of its pixels; an empty block gets the background outputs
-// here.
+// holds any geometry goes on one of shade's three lists, growing that list's indirect grid
+// (the coherent list when its covered pixels show one triangle, the pair list when they
+// show two, else the pixel list), and shade writes all of its pixels; an empty block gets
+// the background outputs here.
 // With ALIGNED_ROWS (image width a multiple of SHADE_BLOCK, so a block starts on a multiple
 // of 8 pixels) a block is read as 4 vec4 loads and written as 2 vec4 stores per 32-bit
 // output: on a CPU backend each load or store instruction costs about the same whatever
 // its width, and this pass touches every pixel.
 // Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks
-//        (1 + block index), coherent_blocks (CoherentBlock: 1 + block index, the block's
-//        triangles and which pixels show which; both lists cleared to 0 beforehand), dispatch (the
-//        shade_grid buffer, named for grow_grid: the two grids and list lengths at
-//        GRID_PIXELS and GRID_COHERENT).
+//        (block indices), coherent_blocks (CoherentBlock: the block's index, its triangles
+//        and which pixels show which; the coherent list from the start, the pair list from
+//        the end), dispatch (the shade_grid buffer, cleared beforehand and named for
+//        grow_grid: the three grids and list lengths at GRID_PIXELS, GRID_COHERENT and
+//        GRID_PAIRS).
 #import types
 #import dispatch
 #import color
@@ -97,16 +98,17 @@ fn see(seen: ptr<function, Seen>, key: vec2u, k: u32) {
     }
 }
 
-// Append block b to the coherent list (with what shade needs of it, so that shade does not
-// read its keys again) or the pixel list, growing that list's grid.
+// Append block b to the coherent or the pair list (with what shade needs of it, so that
+// shade does not read its keys again) or the pixel list, growing that list's grid.
 fn list_block(b: u32, seen: Seen) {
-    let grid = select(GRID_PIXELS, GRID_COHERENT, seen.few);
+    let pair = seen.second != seen.first;
+    let grid = select(GRID_PIXELS, select(GRID_COHERENT, GRID_PAIRS, pair), seen.few);
     let k = atomicAdd(&dispatch[grid + 3u], 1u);
     if (seen.few) {
-        coherent_blocks[k] = CoherentBlock(b + 1u, ~seen.first, ~seen.second,
-                                           seen.covered | (seen.other << SHADE_BLOCK));
+        coherent_blocks[select(k, arrayLength(&coherent_blocks) - 1u - k, pair)] =
+            CoherentBlock(b, ~seen.first, ~seen.second, seen.covered | (seen.other << SHADE_BLOCK));
     } else {
-        pixel_blocks[k] = b + 1u;
+        pixel_blocks[k] = b;
     }
     grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, seen.few));
 }

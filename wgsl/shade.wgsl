@@ -1,6 +1,7 @@
 // shade: deferred material evaluation from the visibility buffer, over the row blocks that
 // background listed (those holding any geometry): the COHERENT variant runs one thread per
-// block whose covered pixels show at most two triangles (each gathered once for the block),
+// block whose covered pixels show one triangle (gathered once for the block), with PAIRS
+// one thread per block that shows two (each gathered once, each pixel picking its own),
 // the other one thread per pixel of the remaining blocks.
 //   key -> triangle -> perspective-correct barycentrics (where the pixel's view ray meets
 //   the triangle's plane, so near-clipped triangles interpolate correctly too) -> position
@@ -12,8 +13,9 @@
 // Reads: frame, rays, vis (the pixel list's variant), faces, vert_instance, instances, materials, lights, world_pos,
 //        world_normal, vertex_color,
 //        shadow_views, shadow_maps, uvs, textures, texels,
-//        blocks (coherent_blocks: CoherentBlock entries, or pixel_blocks: 1 + block index
-//        per entry; 0 past the end; the grid comes from background).
+//        blocks (coherent_blocks: CoherentBlock entries, the pair list's from the buffer's
+//        end; or pixel_blocks: block indices), lists (shade_grid: the lists' lengths; the
+//        grid comes from there too, filled by background).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
 //   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
 //   barycentrics at the neighbouring pixel centres.
@@ -64,6 +66,7 @@
 // keeping each copy; camera matrices read from `frame` in shade set that off (~3 ms and
 // 0.4 MB more per dispatch, which test_memory catches).
 @group(0) @binding(21) var<uniform> rays_uniform: ViewRays;
+@group(0) @binding(22) var<storage, read> lists: array<u32, GRID_WORDS>;
 
 // Private copies of both, made once per thread (load_constants): lavapipe reloads a uniform
 // at every use, and the pixel loop uses the frame's fields (image size, view, eye, ambient,
@@ -224,12 +227,12 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
 }
 
 // thread -> its place in background's list (the grid covers whole workgroups, and whole
-// rows of them once it has more than one row: places past the list's end hold entry 0)
+// rows of them once it has more than one row: places past the list's length have no block)
 fn list_index(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
     return workgroup_index(wid, nwg) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
 }
 
-#ifdef COHERENT
+#ifdef PAIRS
 // t1 where b, else t0, field by field (the per-pixel choice of a two-triangle block:
 // selects cost a CPU SIMD backend far less than gathering the triangle per pixel).
 fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
@@ -244,36 +247,46 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
                    select(t0.lit.shininess, t1.lit.shininess, b)),
                select(t0.ids, t1.ids, b));
 }
+#endif
 
-// Coherent blocks (covered pixels show at most two triangles): one thread per block, which
-// gathers each triangle once and writes each pixel of the block (shaded where covered, the
-// background's outputs elsewhere). Which pixel shows which triangle comes with the list
-// entry (background found it), so the block's keys are not read again.
+#ifdef COHERENT
+// Coherent blocks (covered pixels show one triangle) and, with PAIRS, pair blocks (two):
+// one thread per block, which gathers each triangle once and writes each pixel of the
+// block (shaded where covered, the background's outputs elsewhere). Which pixel shows
+// which triangle comes with the list entry (background found it), so the block's keys are
+// not read again. The lists are apart because picking a triangle per pixel costs a CPU
+// SIMD backend its selects in every lane, and most blocks show one triangle (coherent
+// shade at 1080p on ico4 with the pick: 24.4 ms, without: 20.1).
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     load_constants();
     let i = list_index(lid, wid, nwg, 1u);
-    if (i >= arrayLength(&blocks)) {
+#ifdef PAIRS
+    if (i >= lists[GRID_PAIRS + 3u]) {
+        return;
+    }
+    let block = blocks[arrayLength(&blocks) - 1u - i];      // the pair list fills from the end
+    let t0 = load_triangle(block.first);
+    let t1 = load_triangle(block.second);
+#else
+    if (i >= lists[GRID_COHERENT + 3u]) {
         return;
     }
     let block = blocks[i];
-    if (block.entry == 0u) {
-        return;     // past the end of the list
-    }
-    let origin = block_origin(block.entry - 1u);
+    let t0 = load_triangle(block.first);
+#endif
+    let origin = block_origin(block.block);
     let x0 = origin.x;
     let y = origin.y;
-    let t0 = load_triangle(block.first);
-    var t1 = t0;
-    if (block.second != block.first) {
-        t1 = load_triangle(block.second);   // the loads are skipped in lanes of one-triangle blocks
-    }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         if (x0 + k < frame.size.x) {
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y),
-                        pick(t0, t1, (block.pixels & (1u << (SHADE_BLOCK + k))) != 0u),
-                        (block.pixels & (1u << k)) != 0u);
+#ifdef PAIRS
+            let t = pick(t0, t1, (block.pixels & (1u << (SHADE_BLOCK + k))) != 0u);
+#else
+            let t = t0;
+#endif
+            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), t, (block.pixels & (1u << k)) != 0u);
         }
     }
 }
@@ -284,11 +297,10 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         @builtin(num_workgroups) nwg: vec3u) {
     load_constants();
     let i = list_index(lid, wid, nwg, SHADE_BLOCK);
-    let entry = select(0u, blocks[min(i, arrayLength(&blocks) - 1u)], i < arrayLength(&blocks));
-    if (entry == 0u) {
-        return;     // past the end of the list
+    if (i >= lists[GRID_PIXELS + 3u]) {
+        return;
     }
-    let gid = block_origin(entry - 1u) + vec2u(lid % SHADE_BLOCK, 0u);
+    let gid = block_origin(blocks[i]) + vec2u(lid % SHADE_BLOCK, 0u);
     if (gid.x >= frame.size.x) {
         return;
     }

@@ -7,9 +7,10 @@
 // any geometry, and shade runs over those blocks only (a CPU backend runs every instruction
 // of a SIMD group, so pixels of the background would pay for all of shading; uncovered
 // pixels inside a listed block do, and get the background's outputs). Blocks whose
-// covered pixels show at most two triangles go on the coherent list, shaded one thread per
-// block with each triangle gathered once (the COHERENT variant of shade); the others are
-// shaded one thread per pixel.
+// covered pixels show one triangle go on the coherent list and those that show two on the
+// pair list, both shaded one thread per block with each triangle gathered once (the
+// COHERENT variant of shade, and COHERENT with PAIRS, which picks each pixel's triangle);
+// the others are shaded one thread per pixel.
 const SHADE_BLOCK: u32 = 8u;
 const SHADE_WG: u32 = 64u;      // shade's workgroup size
 // Row blocks per image row, and the first pixel (x, y) of row block b (row-major).
@@ -21,14 +22,14 @@ fn block_origin(b: u32) -> vec2u {
     return vec2u((b % row_blocks()) * SHADE_BLOCK, b / row_blocks());
 }
 
-// An entry of the coherent list, filled by background: `entry` is 1 + the block index (0 past
-// the end of the list), `first` and `second` the triangles its covered pixels show (the
-// same one twice for a one-triangle block; `first` the leftmost covered pixel's), and bit
+// An entry of the coherent or the pair list, filled by background: `block` is the block's
+// index, `first` and `second` the triangles its covered pixels show (the same one twice on
+// the coherent list; `first` the leftmost covered pixel's), and bit
 // k of `pixels` says whether pixel k of the block is covered, bit SHADE_BLOCK + k whether
 // it shows `second` (bit masks: a CPU backend keeps arrays indexed by a loop counter in
 // memory).
 struct CoherentBlock {
-    entry: u32,
+    block: u32,
     first: u32,
     second: u32,
     pixels: u32,
@@ -36,9 +37,13 @@ struct CoherentBlock {
 const_assert 2u * SHADE_BLOCK <= 32u;
 
 // words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
-// blocks) the grid's x, y, z and the list's length
+// blocks, pair blocks) the grid's x, y, z and the list's length. The coherent list fills the
+// coherent_blocks buffer from its start and the pair list from its end (a block is on one
+// list at most, so they never meet); shade stops at each list's length.
 const GRID_PIXELS: u32 = 0u;
 const GRID_COHERENT: u32 = 4u;
+const GRID_PAIRS: u32 = 8u;
+const GRID_WORDS: u32 = 12u;
 
 // Not in background's ALIGNED_ROWS variant, which declares the outputs as vec4 arrays.
 #ifndef ALIGNED_ROWS
