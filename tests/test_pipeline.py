@@ -552,3 +552,39 @@ def test_clip_list_overflow_grows_and_reruns():
     ref = rasterize(p.reshape(n, 3, 4).astype(np.float32), 96, 96)
     assert (got >= 0).mean() > 0.5
     assert np.mean(got != ref.ids) < 0.01
+
+
+def test_vertices_are_uploaded_in_their_first_use_order(renderer):
+    """The renderer stores each mesh's vertices in the order its faces first use them (for
+    the cache of the passes that gather them), unused ones last: every triangle keeps its
+    corners' positions, normals and uvs exactly, and the vertices it stores come in first-use
+    order even when the mesh numbers them at random."""
+    from wgraster.renderer import first_use_order
+    rng = np.random.default_rng(5)
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    nv = len(sphere.vertices) + 3                       # three vertices no face uses
+    perm = rng.permutation(nv)
+    positions = np.concatenate([sphere.vertices, rng.uniform(-1, 1, (3, 3))])[np.argsort(perm)]
+    faces = perm[sphere.faces]
+    normals = positions / np.linalg.norm(positions, axis=1, keepdims=True)
+    uvs = rng.uniform(0, 1, (nv, 2))
+    mesh = wr.Mesh.from_arrays(positions, faces, normals=normals, uvs=uvs)
+    scene = wr.Scene()
+    scene.add(mesh, wr.Material(texture=wr.Texture(rng.uniform(0, 1, (4, 4, 3)))))
+    scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
+    renderer.render(scene, wr.Camera.look_at((0, 0, 4), width=32, height=32))
+
+    def stored(name, dtype, width):
+        raw = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers[name]), dtype)
+        return raw.reshape(-1, width)
+
+    f = stored("faces", np.uint32, 3)[:mesh.num_triangles]
+    np.testing.assert_array_equal(f.ravel()[np.sort(np.unique(f.ravel(), return_index=True)[1])],
+                                  np.arange(nv - 3))    # new indices appear in order 0, 1, 2, ...
+    for name, data, width in (("positions", mesh.positions, 4), ("normals", mesh.normals, 4),
+                              ("uvs", mesh.uvs, 2)):
+        got = stored(name, np.float32, width)[:, :data.shape[1]]
+        np.testing.assert_array_equal(got[f], data[mesh.faces], err_msg=name)
+    order, renumber = first_use_order(mesh.faces, nv)
+    assert np.array_equal(order[renumber], np.arange(nv)) and set(order[-3:]) == set(perm[-3:])
+    np.testing.assert_array_equal(stored("positions", np.float32, 4)[:nv, :3], mesh.positions[order])

@@ -31,6 +31,24 @@ TOTAL = "total"
 HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
 
 # output name -> (buffer, bytes per pixel)
+def first_use_order(faces: np.ndarray, num_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """A renumbering of a mesh's vertices in the order its faces first use them (vertices no
+    face uses last): ``order`` lists the old index of each new vertex, ``renumber`` maps old
+    indices to new ones. Meshes often number their vertices far from their faces' order
+    (an icosphere's midpoint vertices come level by level); the passes that gather a
+    triangle's vertices (setup, shade) then hit memory the previous triangle brought into
+    the cache (1080p ico7: setup 26.5 -> 21.1 ms, shade 54.0 -> 52.3). Outputs do not change:
+    the same vertices, in another place."""
+    idx = faces.reshape(-1).astype(np.int64)
+    slots = np.arange(len(idx))
+    first = np.full(num_vertices, len(idx), np.int64)
+    np.minimum.at(first, idx, slots)                        # each vertex's first slot in the faces
+    order = np.concatenate([idx[first[idx] == slots], np.flatnonzero(first == len(idx))])
+    renumber = np.empty(num_vertices, np.int64)
+    renumber[order] = np.arange(num_vertices)
+    return order, renumber
+
+
 # Light counts (besides ambient lights) for which the lighting code is compiled with a fixed
 # count (LIGHT_COUNT): one pipeline per count, a loop of unknown length above it.
 FIXED_LIGHT_COUNTS = 4
@@ -172,7 +190,8 @@ class Renderer:
 
     def _upload_geometry(self, scene: Scene) -> list[int]:
         """Upload positions, normals, uvs, faces and vertex->instance of every mesh node, only
-        when the set of meshes (or a tessellation level) changed. Geometrically displaced
+        when the set of meshes (or a tessellation level) changed; each mesh's vertices in the
+        order its faces first use them (first_use_order). Geometrically displaced
         nodes get their tessellation pattern instead: their vertices are computed by the
         tessellate pass, after every other node's. Returns each node's first triangle."""
         nodes = [n for n in scene.nodes if n.mesh is not None]
@@ -211,12 +230,13 @@ class Renderer:
                 g += len(r)
                 src += k
                 continue
-            pos[v:v + k, :3] = m.positions
-            nrm[v:v + k, :3] = m.normals
-            faces[offsets[i]:offsets[i + 1]] = m.faces + v
+            order, renumber = first_use_order(m.faces, k)
+            pos[v:v + k, :3] = m.positions[order]
+            nrm[v:v + k, :3] = m.normals[order]
+            faces[offsets[i]:offsets[i + 1]] = renumber[m.faces] + v
             vinst[v:v + k] = i
             if m.uvs is not None:
-                uvs[v:v + k] = m.uvs
+                uvs[v:v + k] = m.uvs[order]
             v += k
         for name, data in (("positions", pos), ("normals", nrm), ("faces", faces),
                            ("vert_instance", vinst), ("uvs", uvs), ("tess_rows", np.concatenate(rows)),
