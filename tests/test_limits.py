@@ -65,13 +65,13 @@ def test_ten_million_triangles_at_1080p(renderer, monkeypatch):
 
 
 def test_shade_grid_with_two_rows_of_workgroups(renderer):
-    """3840 x 1152 covered by 2-pixel-wide slivers: every 8-pixel block shows four of them
-    (more than the two triangles of a coherent block), so all 552,960 blocks go on shade's
+    """3840 x 1152 covered by 1-pixel-wide slivers: every 4 x 2 block shows four of them
+    (more than the two triangles of a pair block), so all 552,960 blocks go on shade's
     pixel list, whose grid (8 blocks per workgroup) needs a
     second row of workgroups past 65,535. Every pixel is shaded: the second row's workgroups
     find their blocks (and the rest of that row reads past the list's end as empty)."""
     w, h = 3840, 1152
-    xs = 2 * np.arange(0, w + 1, 2) / w - 1
+    xs = 2 * np.arange(0, w + 1) / w - 1
     q = len(xs) - 1
     x0, x1 = xs[:-1], xs[1:]
     tris = np.concatenate([
@@ -85,9 +85,9 @@ def test_shade_grid_with_two_rows_of_workgroups(renderer):
     scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
     f = renderer.render(scene, ndc_camera(w, h), outputs=("color", "triangle_id"))
     grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
-    assert grid[3] == w // 8 * h and grid[7] == grid[11] == 0      # all on the pixel list
+    assert grid[3] == w * h // 8 and grid[7] == grid[11] == 0      # all on the pixel list
     assert grid[1] == 2                                     # two rows of workgroups
     assert (f.triangle_id >= 0).all()
-    sliver = (np.arange(w) // 2)[None, :]
+    sliver = np.arange(w)[None, :]
     assert np.all((f.triangle_id == sliver) | (f.triangle_id == sliver + q))
     assert (f.color[..., 3] == 255).all() and (f.color[..., :3].sum(-1) > 0).all()

@@ -388,11 +388,12 @@ def shade_lists(renderer) -> tuple[int, int, int]:
 
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
-@pytest.mark.parametrize("size", [(37, 29), (64, 8), (48, 24), (3, 5)])
+@pytest.mark.parametrize("size", [(37, 29), (64, 8), (48, 24), (3, 5), (40, 13), (42, 1)])
 def test_every_pixel_gets_its_outputs_from_background_or_shade(request, which, size):
-    """background lists the 8-pixel row blocks holding geometry and writes the background
+    """background lists the 4 x 2 pixel blocks holding geometry and writes the background
     outputs of the others; shade writes every pixel of the listed blocks. At widths that are
-    a multiple of 8 (blocks read and written with vec4 loads and stores) and at others, with
+    a multiple of 4 (block rows read and written with vec4 loads and stores) and at others,
+    heights even and odd (a last block row sticking out of the image), with
     blocks that are partly covered, fully covered and empty, every pixel has the right
     outputs: background
     values where empty, and where covered the triangle's id, its depth and, flat shaded at
@@ -443,17 +444,18 @@ def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
     renderer = request.getfixturevalue(which)
     lit, lists = [], []
     for tris in (big, np.stack([big[0], tiny_triangle(13, 5)]),
-                 np.stack([big[0], tiny_triangle(13, 5), tiny_triangle(10, 5)])):
+                 np.stack([big[0], tiny_triangle(13, 5), tiny_triangle(14, 4)])):
         scene = soup_scene(tris)
         scene.nodes[0].material.shading = "phong"
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         lit.append(renderer.render(scene, ndc_camera(64, 16), outputs=("color_linear", "triangle_id")))
         lists.append(shade_lists(renderer))
-    # 8 x 16 blocks, all coherent with big alone; one tiny triangle puts the block of pixels
-    # 8..15 of row 5 (and no other) on the pair list, the second on the pixel list
+    # 16 x 8 blocks of 4 x 2, all coherent with big alone; one tiny triangle puts the block
+    # of pixels 12..15 of rows 4..5 (and no other) on the pair list, the second on the pixel
+    # list
     assert lists[0] == (0, 128, 0) and lists[1] == (0, 127, 1) and lists[2] == (1, 127, 0)
     ids = lit[2].triangle_id
-    assert ids[5, 13] == 1 and ids[5, 10] == 2 and (ids[5, 8:16] == 0).sum() == 6
+    assert ids[5, 13] == 1 and ids[4, 14] == 2 and (ids[4:6, 12:16] == 0).sum() == 6
     assert (lit[1].triangle_id == 1).sum() == 1 and (ids > 0).sum() == 2
     assert len(np.unique(lit[0].color_linear[..., 0])) > 100     # lit pixel by pixel
     big_only = ids == 0
@@ -483,16 +485,16 @@ def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
         scene.add(tiny(13, 5), material=wr.Material(color=(0.1, 0.3, 0.9), shading="flat", ks=0.9,
                                                     specular=(0.2, 1.0, 0.2), double_sided=True))
         if extra:
-            scene.add(tiny(10, 5), material=wr.Material(color=(0.9, 0.9, 0.1), double_sided=True))
+            scene.add(tiny(14, 4), material=wr.Material(color=(0.9, 0.9, 0.1), double_sided=True))
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
         lists.append(shade_lists(renderer))
     assert lists == [(0, 127, 1), (1, 127, 0)]
     two, three = frames
-    assert two.instance_id[5, 13] == 1 and three.instance_id[5, 10] == 2
+    assert two.instance_id[5, 13] == 1 and three.instance_id[4, 14] == 2
     assert not np.array_equal(two.color[5, 13], two.color[5, 12])
     same = np.ones((16, 64), bool)
-    same[5, 10] = False
+    same[4, 14] = False
     for name in ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id"):
         a, b = getattr(two, name)[same], getattr(three, name)[same]
         assert a.tobytes() == b.tobytes(), name
@@ -513,11 +515,11 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
                          displacement_map=wr.Texture(hmap, srgb=False), displacement_scale=0.3,
                          relief_shadow_steps=16)
 
-    spots = [(8 * b + 5, 2 + b % 12) for b in range(8)]     # pixel 5 of block b, rows 2..9
+    spots = [(8 * b + 5, 2 + b % 12) for b in range(8)]     # 2nd column of a 4 x 2 block, rows 2..9
     renderer = request.getfixturevalue(which)
     frames, lists = [], []
     for extra in (False, True):
-        tris = [tiny_triangle(x, y) for x, y in spots] + ([tiny_triangle(x - 3, y) for x, y in spots] if extra else [])
+        tris = [tiny_triangle(x, y) for x, y in spots] + ([tiny_triangle(x + 2, y) for x, y in spots] if extra else [])
         scene = wr.Scene()
         scene.add(big, material=relief)
         scene.add(wr.Mesh.from_arrays(np.concatenate(tris), np.arange(3 * len(tris)).reshape(-1, 3)),

@@ -38,7 +38,7 @@ DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transform, cull_clusters,
                         # clip, bin_count, bin_scatter, light_vertices, background)
-SHADE_BLOCK = 8         # pixels per row block of shade (SHADE_BLOCK in shared/outputs.wgsl)
+BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/outputs.wgsl)
 # shade's three grids and list lengths in the shade_grid buffer (outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_WORDS = 0, 4, 8, 12
 MAX_GROUPS = 65535
@@ -225,9 +225,9 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
     steps += [
         Clear("shade_grid"),
-        Dispatch("background", out_defines | ({"ALIGNED_ROWS"} if width % SHADE_BLOCK == 0 else set()), ((
+        Dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if width % BLOCK_W == 0 else set()), ((
             Bind("frame"), Bind("vis"), Bind("pixel_blocks"), Bind("shade_grid"), Bind("out_color"),
-            *out_binds, Bind("coherent_blocks")),), linear_grid(row_blocks(width, height))),
+            *out_binds, Bind("coherent_blocks")),), linear_grid(shade_blocks(width, height))),
     ]
     # coherent and pair blocks one thread per block (COHERENT, PAIRS), the others one thread
     # per pixel
@@ -244,9 +244,9 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
     return steps
 
 
-def row_blocks(width: int, height: int) -> int:
-    """Row blocks of SHADE_BLOCK pixels in the image (background's threads)."""
-    return -(-width // SHADE_BLOCK) * height
+def shade_blocks(width: int, height: int) -> int:
+    """Blocks of BLOCK_W x BLOCK_H pixels in the image (background's threads)."""
+    return -(-width // BLOCK_W) * -(-height // BLOCK_H)
 
 
 def _shadow_binds(shadows: list[ShadowMap]) -> tuple[Bind, Bind]:

@@ -14,7 +14,7 @@ from .camera import Camera
 from .clusters import CLUSTER, cluster_bounds, similarity_scale
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
-from .plan import GRID_WORDS, Clear, Copy, Dispatch, ShadowMap, Step, build_plan, row_blocks
+from .plan import GRID_WORDS, Clear, Copy, Dispatch, ShadowMap, Step, build_plan, shade_blocks
 from .scene import AmbientLight, AreaLight, Light, Material, PointLight, Scene, SpotLight
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
@@ -359,10 +359,10 @@ class Renderer:
         self._buffer("dispatch", 48, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("shade_grid", 4 * GRID_WORDS, _STORAGE | wgpu.BufferUsage.INDIRECT)
-        # shade's lists of row blocks (it stops at their lengths in shade_grid): block indices,
+        # shade's lists of pixel blocks (it stops at their lengths in shade_grid): block indices,
         # and for coherent and pair blocks a CoherentBlock (shared/outputs.wgsl)
-        self._buffer("pixel_blocks", row_blocks(width, height) * 4, exact=True)
-        self._buffer("coherent_blocks", row_blocks(width, height) * pk.COHERENT_BLOCK_BYTES, exact=True)
+        self._buffer("pixel_blocks", shade_blocks(width, height) * 4, exact=True)
+        self._buffer("coherent_blocks", shade_blocks(width, height) * pk.COHERENT_BLOCK_BYTES, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos", "clusters",
                      "world_normal", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):

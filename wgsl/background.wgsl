@@ -1,12 +1,12 @@
-// background: one thread per row block of SHADE_BLOCK pixels (outputs.wgsl). A block that
+// background: one thread per block of BLOCK_W x BLOCK_H pixels (outputs.wgsl). A block that
 // holds any geometry goes on one of shade's three lists, growing that list's indirect grid
 // (the coherent list when its covered pixels show one triangle, the pair list when they
 // show two, else the pixel list), and shade writes all of its pixels; an empty block gets
 // the background outputs here.
-// With ALIGNED_ROWS (image width a multiple of SHADE_BLOCK, so a block starts on a multiple
-// of 8 pixels) a block is read as 4 vec4 loads and written as 2 vec4 stores per 32-bit
-// output: on a CPU backend each load or store instruction costs about the same whatever
-// its width, and this pass touches every pixel.
+// With ALIGNED_BLOCKS (image width a multiple of BLOCK_W, so each of a block's rows starts
+// on a multiple of 4 pixels) a block row is read as 2 vec4 loads and written as one vec4
+// store per 32-bit output: on a CPU backend each load or store instruction costs about the
+// same whatever its width, and this pass touches every pixel.
 // Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks
 //        (block indices), coherent_blocks (CoherentBlock: the block's index, its triangles
 //        and which pixels show which; the coherent list from the start, the pair list from
@@ -23,7 +23,7 @@
 @group(0) @binding(2) var<storage, read_write> pixel_blocks: array<u32>;
 @group(0) @binding(3) var<storage, read_write> dispatch: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> coherent_blocks: array<CoherentBlock>;
-#ifdef ALIGNED_ROWS
+#ifdef ALIGNED_BLOCKS
 @group(0) @binding(1) var<storage, read> vis: array<vec4u>;             // two keys each
 @group(0) @binding(4) var<storage, read_write> out_color: array<vec4u>;
 @group(0) @binding(5) var<storage, read_write> out_linear: array<vec4f>;
@@ -39,42 +39,57 @@
 @group(0) @binding(8) var<storage, read_write> out_ids: array<vec2i>;
 #endif
 
-// The background outputs: colour, infinite depth, zero normal, ids -1, written to the
-// pixels [p0, p0 + count) of one row block.
-fn write_background(p0: u32, count: u32) {
-#ifdef ALIGNED_ROWS
-    let bg = unpack4x8unorm(frame.background);
-    let linear = vec4f(srgb_to_linear(bg.rgb), bg.a);
-    let inf = bitcast<f32>(0x7f800000u);
-    for (var k = 0u; k < SHADE_BLOCK / 4u; k++) {
-        out_color[p0 / 4u + k] = vec4u(frame.background);
+#ifdef ALIGNED_BLOCKS
+// A block's two rows are written out (a loop over them with a bound test cost 15-20 % more),
+// the second behind a test for the image's last row (memory operations behind a branch
+// that no lane takes are skipped).
+const_assert BLOCK_W == 4u && BLOCK_H == 2u;
+
+// The background outputs of the block row of 4 pixels from pixel p (a multiple of 4).
+fn write_background_row(p: u32) {
+    out_color[p / 4u] = vec4u(frame.background);
 #ifdef OUT_DEPTH
-        out_depth[p0 / 4u + k] = vec4f(inf);
+    out_depth[p / 4u] = vec4f(bitcast<f32>(0x7f800000u));
 #endif
 #ifdef OUT_IDS
-        out_ids[p0 / 2u + 2u * k] = vec4i(-1);
-        out_ids[p0 / 2u + 2u * k + 1u] = vec4i(-1);
+    out_ids[p / 2u] = vec4i(-1);
+    out_ids[p / 2u + 1u] = vec4i(-1);
 #endif
-    }
 #ifdef OUT_NORMAL
-    for (var k = 0u; k < 3u * SHADE_BLOCK / 4u; k++) {
-        out_normal[3u * p0 / 4u + k] = vec4f(0.0);
+    for (var k = 0u; k < 3u; k++) {
+        out_normal[3u * p / 4u + k] = vec4f(0.0);
     }
 #endif
 #ifdef OUT_LINEAR
-    for (var p = p0; p < p0 + SHADE_BLOCK; p++) {
-        out_linear[p] = linear;
+    let bg = unpack4x8unorm(frame.background);
+    for (var k = 0u; k < 4u; k++) {
+        out_linear[p + k] = vec4f(srgb_to_linear(bg.rgb), bg.a);
     }
 #endif
+}
+#endif
+
+// The background outputs: colour, infinite depth, zero normal, ids -1, written to the
+// pixels of the block at origin that lie in the image.
+fn write_background(origin: vec2u) {
+#ifdef ALIGNED_BLOCKS
+    let p = origin.y * frame.size.x + origin.x;
+    write_background_row(p);
+    if (origin.y + 1u < frame.size.y) {
+        write_background_row(p + frame.size.x);
+    }
 #else
-    for (var p = p0; p < p0 + count; p++) {
-        write_background_pixel(p);
+    for (var k = 0u; k < SHADE_BLOCK; k++) {
+        let q = block_pixel(origin, k);
+        if (in_image(q)) {
+            write_background_pixel(q.y * frame.size.x + q.x);
+        }
     }
 #endif
 }
 
 // What a block shows so far: which pixels are covered (bit k: pixel k of the block), and
-// whether its covered pixels show at most two triangles: id keys `first` (the leftmost
+// whether its covered pixels show at most two triangles: id keys `first` (the first
 // covered pixel's) and `second`, and the pixels that show another triangle than `first`.
 struct Seen {
     covered: u32,
@@ -98,6 +113,19 @@ fn see(seen: ptr<function, Seen>, key: vec2u, k: u32) {
     }
 }
 
+#ifdef ALIGNED_BLOCKS
+// The keys of the block row of 4 pixels from pixel p (a multiple of 4), pixel k0 of the
+// block first: two vec4 loads.
+fn see_row(seen: ptr<function, Seen>, p: u32, k0: u32) {
+    let a = vis[p / 2u];
+    let b = vis[p / 2u + 1u];
+    see(seen, a.xy, k0);
+    see(seen, a.zw, k0 + 1u);
+    see(seen, b.xy, k0 + 2u);
+    see(seen, b.zw, k0 + 3u);
+}
+#endif
+
 // Append block b to the coherent or the pair list (with what shade needs of it, so that
 // shade does not read its keys again) or the pixel list, growing that list's grid.
 fn list_block(b: u32, seen: Seen) {
@@ -116,27 +144,28 @@ fn list_block(b: u32, seen: Seen) {
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
     let b = linear_index(gid, nwg);
-    if (b >= row_blocks() * frame.size.y) {
+    if (b >= block_count()) {
         return;
     }
     let origin = block_origin(b);
-    let p0 = origin.y * frame.size.x + origin.x;
-    let count = min(SHADE_BLOCK, frame.size.x - origin.x);
     var seen = Seen(0u, true, 0u, 0u, 0u);
-#ifdef ALIGNED_ROWS
-    for (var k = 0u; k < SHADE_BLOCK / 2u; k++) {
-        let keys = vis[p0 / 2u + k];
-        see(&seen, keys.xy, 2u * k);
-        see(&seen, keys.zw, 2u * k + 1u);
+#ifdef ALIGNED_BLOCKS
+    let p = origin.y * frame.size.x + origin.x;
+    see_row(&seen, p, 0u);
+    if (origin.y + 1u < frame.size.y) {
+        see_row(&seen, p + frame.size.x, 4u);
     }
 #else
-    for (var p = p0; p < p0 + count; p++) {
-        see(&seen, vis[p], p - p0);
+    for (var k = 0u; k < SHADE_BLOCK; k++) {
+        let q = block_pixel(origin, k);
+        if (in_image(q)) {
+            see(&seen, vis[q.y * frame.size.x + q.x], k);
+        }
     }
 #endif
     if (seen.covered != 0u) {
         list_block(b, seen);    // shade writes all of the block's pixels
     } else {
-        write_background(p0, count);
+        write_background(origin);
     }
 }

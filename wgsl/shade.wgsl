@@ -277,16 +277,15 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     let t0 = load_triangle(block.first);
 #endif
     let origin = block_origin(block.block);
-    let x0 = origin.x;
-    let y = origin.y;
     for (var k = 0u; k < SHADE_BLOCK; k++) {
-        if (x0 + k < frame.size.x) {
+        let q = block_pixel(origin, k);
+        if (in_image(q)) {
 #ifdef PAIRS
             let t = pick(t0, t1, (block.pixels & (1u << (SHADE_BLOCK + k))) != 0u);
 #else
             let t = t0;
 #endif
-            shade_pixel(y * frame.size.x + x0 + k, vec2u(x0 + k, y), t, (block.pixels & (1u << k)) != 0u);
+            shade_pixel(q.y * frame.size.x + q.x, q, t, (block.pixels & (1u << k)) != 0u);
         }
     }
 }
@@ -300,8 +299,8 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     if (i >= lists[GRID_PIXELS + 3u]) {
         return;
     }
-    let gid = block_origin(blocks[i]) + vec2u(lid % SHADE_BLOCK, 0u);
-    if (gid.x >= frame.size.x) {
+    let gid = block_pixel(block_origin(blocks[i]), lid % SHADE_BLOCK);
+    if (!in_image(gid)) {
         return;
     }
     let p = gid.y * frame.size.x + gid.x;

@@ -1,30 +1,49 @@
 // The optional outputs (AOVs) of a pixel, written by shade and by background (whose
-// ALIGNED_ROWS variant writes them as vec4s itself). Each is compiled in only when
+// ALIGNED_BLOCKS variant writes them as vec4s itself). Each is compiled in only when
 // requested (OUT_LINEAR, OUT_DEPTH, OUT_NORMAL, OUT_IDS); the including pass declares
 // out_linear, out_depth, out_normal and out_ids.
 
-// Pixels are shaded in row blocks of SHADE_BLOCK: background lists the blocks that hold
-// any geometry, and shade runs over those blocks only (a CPU backend runs every instruction
+// Pixels are shaded in blocks of BLOCK_W x BLOCK_H (SHADE_BLOCK pixels, pixel k of a block at
+// (k % BLOCK_W, k / BLOCK_W) from its origin): background lists the blocks that hold any
+// geometry, and shade runs over those blocks only (a CPU backend runs every instruction
 // of a SIMD group, so pixels of the background would pay for all of shading; uncovered
 // pixels inside a listed block do, and get the background's outputs). Blocks whose
 // covered pixels show one triangle go on the coherent list and those that show two on the
 // pair list, both shaded one thread per block with each triangle gathered once (the
 // COHERENT variant of shade, and COHERENT with PAIRS, which picks each pixel's triangle);
-// the others are shaded one thread per pixel.
-const SHADE_BLOCK: u32 = 8u;
+// the others are shaded one thread per pixel. A 4 x 2 block meets fewer triangles than
+// an 8 x 1 one (a shorter perimeter), so more blocks are coherent or pairs: at 1080p the
+// pixel list holds 485k instead of 822k pixels on ico7, 181k instead of 415k on ico6.
+const BLOCK_W: u32 = 4u;
+const BLOCK_H: u32 = 2u;
+const SHADE_BLOCK: u32 = BLOCK_W * BLOCK_H;
 const SHADE_WG: u32 = 64u;      // shade's workgroup size
-// Row blocks per image row, and the first pixel (x, y) of row block b (row-major).
-fn row_blocks() -> u32 {
-    return (frame.size.x + SHADE_BLOCK - 1u) / SHADE_BLOCK;
+// Blocks per image row and in the image, and the first pixel (x, y) of block b (row-major).
+fn blocks_per_row() -> u32 {
+    return (frame.size.x + BLOCK_W - 1u) / BLOCK_W;
+}
+
+fn block_count() -> u32 {
+    return blocks_per_row() * ((frame.size.y + BLOCK_H - 1u) / BLOCK_H);
 }
 
 fn block_origin(b: u32) -> vec2u {
-    return vec2u((b % row_blocks()) * SHADE_BLOCK, b / row_blocks());
+    return vec2u((b % blocks_per_row()) * BLOCK_W, (b / blocks_per_row()) * BLOCK_H);
+}
+
+// Pixel k of the block at origin, and whether it lies in the image (blocks at the right and
+// bottom edges may stick out).
+fn block_pixel(origin: vec2u, k: u32) -> vec2u {
+    return origin + vec2u(k % BLOCK_W, k / BLOCK_W);
+}
+
+fn in_image(q: vec2u) -> bool {
+    return q.x < frame.size.x && q.y < frame.size.y;
 }
 
 // An entry of the coherent or the pair list, filled by background: `block` is the block's
 // index, `first` and `second` the triangles its covered pixels show (the same one twice on
-// the coherent list; `first` the leftmost covered pixel's), and bit
+// the coherent list; `first` the first covered pixel's), and bit
 // k of `pixels` says whether pixel k of the block is covered, bit SHADE_BLOCK + k whether
 // it shows `second` (bit masks: a CPU backend keeps arrays indexed by a loop counter in
 // memory).
@@ -45,8 +64,8 @@ const GRID_COHERENT: u32 = 4u;
 const GRID_PAIRS: u32 = 8u;
 const GRID_WORDS: u32 = 12u;
 
-// Not in background's ALIGNED_ROWS variant, which declares the outputs as vec4 arrays.
-#ifndef ALIGNED_ROWS
+// Not in background's ALIGNED_BLOCKS variant, which declares the outputs as vec4 arrays.
+#ifndef ALIGNED_BLOCKS
 // The outputs of pixel p: colour (packed sRGB) and the AOVs, or the background's where
 // `covered` is false (colour frame.background, linear background, depth +inf, normal 0,
 // ids -1): one store per output either way.
