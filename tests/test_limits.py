@@ -69,7 +69,7 @@ def test_shade_grid_with_two_rows_of_workgroups(renderer):
     (more than the two triangles of a pair block), so all 552,960 blocks go on shade's
     pixel list, whose grid (8 blocks per workgroup) needs a
     second row of workgroups past 65,535. Every pixel is shaded: the second row's workgroups
-    find their blocks (and the rest of that row reads past the list's end as empty)."""
+    find their blocks (and the rest of that row stops at the list's length)."""
     w, h = 3840, 1152
     xs = 2 * np.arange(0, w + 1) / w - 1
     q = len(xs) - 1

@@ -4,9 +4,10 @@ The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Read
 file top to bottom is reading the pipeline:
 
     [tessellate] -> [transform] -> [per shadow map: raster (depth only)] ->
-    [light_vertices] -> raster -> background (lists the row blocks with geometry, writes
-    the background into the others) -> shade (every pixel of the listed blocks: a thread per
-    block where its covered pixels show at most two triangles, else a thread per pixel)
+    [light_vertices] -> raster -> background (lists the 4 x 2 pixel blocks with geometry,
+    writes the background into the others) -> shade (every pixel of the listed blocks: a
+    thread per block where its covered pixels show one triangle, another dispatch for those
+    that show two, else a thread per pixel)
     where raster = per chunk of triangles: [clear bins, cull_clusters (clusters of 64
     triangles that face away or lie outside the view are not listed), setup (+ small-triangle
     raster), clip (the triangles setup put on the clip list), bin_count (tile counts and occluders

@@ -1,4 +1,4 @@
-// shade: deferred material evaluation from the visibility buffer, over the row blocks that
+// shade: deferred material evaluation from the visibility buffer, over the pixel blocks that
 // background listed (those holding any geometry): the COHERENT variant runs one thread per
 // block whose covered pixels show one triangle (gathered once for the block), with PAIRS
 // one thread per block that shows two (each gathered once, each pixel picking its own),
