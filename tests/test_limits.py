@@ -5,7 +5,7 @@ indirect grid past 65,535 workgroups (two rows) shades every block."""
 from __future__ import annotations
 
 import numpy as np
-from conftest import ndc_camera, soup_scene
+from conftest import ndc_camera
 
 import wgraster as wr
 from wgraster.packing import CHUNK_STRIDE
@@ -65,29 +65,29 @@ def test_ten_million_triangles_at_1080p(renderer, monkeypatch):
 
 
 def test_shade_grid_with_two_rows_of_workgroups(renderer):
-    """3840 x 1152 covered by 1-pixel-wide slivers: every 4 x 2 block shows four of them
-    (more than the two triangles of a pair block), so all 552,960 blocks go on shade's
+    """3840 x 1152 covered by 1-pixel-wide slivers cut into 2-pixel-tall pieces: every
+    4 x 2 block shows eight triangles (more than the four of a few block), so all
+    552,960 blocks go on shade's
     pixel list, whose grid (8 blocks per workgroup) needs a
     second row of workgroups past 65,535. Every pixel is shaded: the second row's workgroups
     find their blocks (and the rest of that row stops at the list's length)."""
     w, h = 3840, 1152
-    xs = 2 * np.arange(0, w + 1) / w - 1
-    q = len(xs) - 1
-    x0, x1 = xs[:-1], xs[1:]
-    tris = np.concatenate([
-        np.stack([np.stack([x0, np.full(q, -1.0)], -1), np.stack([x1, np.full(q, -1.0)], -1),
-                  np.stack([x1, np.full(q, 1.0)], -1)], 1),
-        np.stack([np.stack([x0, np.full(q, -1.0)], -1), np.stack([x1, np.full(q, 1.0)], -1),
-                  np.stack([x0, np.full(q, 1.0)], -1)], 1)])
-    tris = np.concatenate([tris, np.full(tris.shape[:2] + (1,), 0.5)], -1)
-    scene = soup_scene(tris)
+    # cell (i, j) spans pixels x in [i, i + 1], y in [2j, 2j + 2] (y down), cut along its
+    # diagonal from (i, 2j): its top pixel shows triangle 2 (j w + i), its bottom one the next
+    px, py = np.meshgrid(np.arange(w + 1), np.arange(0, h + 1, 2))
+    verts = np.stack([2 * px / w - 1, 1 - 2 * py / h, np.full(px.shape, 0.5)], -1).reshape(-1, 3)
+    c = (np.arange(h // 2)[:, None] * (w + 1) + np.arange(w)[None, :]).ravel()
+    faces = np.stack([np.stack([c, c + 1, c + w + 2], -1), np.stack([c, c + w + 2, c + w + 1], -1)], 1)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(verts, faces.reshape(-1, 3)),
+              material=wr.Material(double_sided=True, shading="flat"))
     scene.background = (0.0, 0.0, 0.0, 0.0)
     scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
     f = renderer.render(scene, ndc_camera(w, h), outputs=("color", "triangle_id"))
     grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
-    assert grid[3] == w * h // 8 and grid[7] == grid[11] == 0      # all on the pixel list
+    assert grid[3] == w * h // 8 and grid[7] == grid[11] == grid[15] == 0      # all on the pixel list
     assert grid[1] == 2                                     # two rows of workgroups
     assert (f.triangle_id >= 0).all()
-    sliver = np.arange(w)[None, :]
-    assert np.all((f.triangle_id == sliver) | (f.triangle_id == sliver + q))
+    y, x = np.mgrid[0:h, 0:w]
+    np.testing.assert_array_equal(f.triangle_id, 2 * ((y // 2) * w + x) + y % 2)
     assert (f.color[..., 3] == 255).all() and (f.color[..., :3].sum(-1) > 0).all()

@@ -380,11 +380,11 @@ def test_empty_scene_renders_background(renderer):
     assert np.isinf(f.depth).all() and (f.triangle_id == -1).all() and (f.normal == 0).all()
 
 
-def shade_lists(renderer) -> tuple[int, int, int]:
-    """Lengths of the pixel list, the coherent list and the pair list of the last frame's
-    background pass."""
+def shade_lists(renderer) -> tuple[int, int, int, int]:
+    """Lengths of the pixel list, the coherent list, the pair list and the few list of the
+    last frame's background pass."""
     grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
-    return int(grid[3]), int(grid[7]), int(grid[11])
+    return int(grid[3]), int(grid[7]), int(grid[11]), int(grid[15])
 
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
@@ -432,81 +432,92 @@ def tiny_triangle(x: int, y: int, clockwise: bool = False) -> np.ndarray:
     return v[[0, 2, 1]] if clockwise else v
 
 
+# Pixels of the 4 x 2 block at x 12..15, rows 4..5 of the block tests' 64 x 16 image: tiny
+# triangles there put the block on the pair list (one), the few list (two or three) and the
+# pixel list (four), in front of the big triangle(s) that cover the rest.
+TINY_SPOTS = [(13, 5), (14, 4), (12, 4), (15, 5)]
+
+
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_a_pixel_shades_the_same_whichever_list_its_block_is_on(request, which):
-    """background puts an 8-pixel block whose covered pixels show one triangle on the
-    coherent list, one that shows two on the pair list (one thread per block, each triangle
-    gathered once) and any other on the pixel list: one tiny triangle in front of a pixel
-    moves its block to the pair list, a second one in the same block to the pixel list, and
-    neither changes how the block's other pixels, or the first tiny triangle's, are shaded."""
+    """background puts a 4 x 2 block whose covered pixels show one triangle on the coherent
+    list, two on the pair list, three or four on the few list (one thread per block, each
+    triangle gathered once) and more on the pixel list: tiny triangles in front of pixels of
+    one block move it from list to list, and none changes how the block's other pixels, or
+    the tiny triangles' pixels, are shaded."""
     big = np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])
 
     renderer = request.getfixturevalue(which)
     lit, lists = [], []
-    for tris in (big, np.stack([big[0], tiny_triangle(13, 5)]),
-                 np.stack([big[0], tiny_triangle(13, 5), tiny_triangle(14, 4)])):
+    for n in range(len(TINY_SPOTS) + 1):
+        tris = np.concatenate([big, np.array([tiny_triangle(x, y) for x, y in TINY_SPOTS[:n]]).reshape(-1, 3, 3)])
         scene = soup_scene(tris)
         scene.nodes[0].material.shading = "phong"
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         lit.append(renderer.render(scene, ndc_camera(64, 16), outputs=("color_linear", "triangle_id")))
         lists.append(shade_lists(renderer))
-    # 16 x 8 blocks of 4 x 2, all coherent with big alone; one tiny triangle puts the block
-    # of pixels 12..15 of rows 4..5 (and no other) on the pair list, the second on the pixel
-    # list
-    assert lists[0] == (0, 128, 0) and lists[1] == (0, 127, 1) and lists[2] == (1, 127, 0)
-    ids = lit[2].triangle_id
-    assert ids[5, 13] == 1 and ids[4, 14] == 2 and (ids[4:6, 12:16] == 0).sum() == 6
-    assert (lit[1].triangle_id == 1).sum() == 1 and (ids > 0).sum() == 2
+    # 16 x 8 blocks, all coherent with big alone; the tiny triangles move one block (and no
+    # other) through the pair, few and pixel lists (pixel, coherent, pair, few)
+    assert lists == [(0, 128, 0, 0), (0, 127, 1, 0), (0, 127, 0, 1), (0, 127, 0, 1), (1, 127, 0, 0)]
+    ids = lit[-1].triangle_id
+    assert [ids[y, x] for x, y in TINY_SPOTS] == [1, 2, 3, 4] and (ids > 0).sum() == 4
     assert len(np.unique(lit[0].color_linear[..., 0])) > 100     # lit pixel by pixel
     big_only = ids == 0
-    for k in (1, 2):
-        assert np.array_equal(lit[0].color_linear[big_only], lit[k].color_linear[big_only])
-    assert np.array_equal(lit[1].color_linear[5, 13], lit[2].color_linear[5, 13])
+    for n in range(1, len(lit)):
+        assert np.array_equal(lit[0].color_linear[big_only], lit[n].color_linear[big_only]), n
+        for x, y in TINY_SPOTS[:n]:
+            assert np.array_equal(lit[n].color_linear[y, x], lit[-1].color_linear[y, x]), (n, x, y)
 
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
-def test_two_triangle_blocks_pick_each_pixels_own_triangle(request, which):
-    """A coherent block's two triangles may differ in everything shade reads: here a tiny
-    triangle of a second node (its own material: flat shading, double-sided, another colour
-    and specular) in front of a Phong-shaded, single-sided big one. Its pixel and the
-    block's other pixels must shade byte for byte as when a third triangle puts the block
-    on the pixel list."""
+def test_few_triangle_blocks_pick_each_pixels_own_triangle(request, which):
+    """A block's triangles may differ in everything shade reads: here tiny triangles of other
+    nodes (their own materials: flat and Phong shading, double-sided, other colours and
+    speculars) in front of a Phong-shaded, single-sided big one. With one, two and three of
+    them (the pair and the few lists) every pixel must shade byte for byte as when a fourth
+    puts the block on the pixel list (one thread per pixel)."""
     big = soup_scene(np.array([[[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.2]]])).nodes[0].mesh
 
     def tiny(x: int, y: int) -> wr.Mesh:
         """Wound clockwise: seen from behind, so double-sided lighting flips its normal."""
         return wr.Mesh.from_arrays(tiny_triangle(x, y, clockwise=True), np.array([[0, 1, 2]]))
 
+    materials = [wr.Material(color=(0.1, 0.3, 0.9), shading="flat", ks=0.9, specular=(0.2, 1.0, 0.2),
+                             double_sided=True),
+                 wr.Material(color=(0.9, 0.9, 0.1), double_sided=True),
+                 wr.Material(color=(0.2, 0.9, 0.4), shading="phong", ks=0.6, shininess=5.0, double_sided=True),
+                 wr.Material(color=(0.6, 0.1, 0.6), double_sided=True)]
     renderer = request.getfixturevalue(which)
     frames, lists = [], []
-    for extra in (False, True):
+    for n in range(1, len(TINY_SPOTS) + 1):
         scene = wr.Scene()
         scene.add(big, material=wr.Material(color=(0.8, 0.3, 0.2), shading="phong", ks=0.5))
-        scene.add(tiny(13, 5), material=wr.Material(color=(0.1, 0.3, 0.9), shading="flat", ks=0.9,
-                                                    specular=(0.2, 1.0, 0.2), double_sided=True))
-        if extra:
-            scene.add(tiny(14, 4), material=wr.Material(color=(0.9, 0.9, 0.1), double_sided=True))
+        for (x, y), m in zip(TINY_SPOTS[:n], materials[:n], strict=True):
+            scene.add(tiny(x, y), material=m)
         scene.add(wr.PointLight(position=(0.3, 0.2, 1.5), intensity=2.0))
         frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
         lists.append(shade_lists(renderer))
-    assert lists == [(0, 127, 1), (1, 127, 0)]
-    two, three = frames
-    assert two.instance_id[5, 13] == 1 and three.instance_id[4, 14] == 2
-    assert not np.array_equal(two.color[5, 13], two.color[5, 12])
-    same = np.ones((16, 64), bool)
-    same[4, 14] = False
-    for name in ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id"):
-        a, b = getattr(two, name)[same], getattr(three, name)[same]
-        assert a.tobytes() == b.tobytes(), name
+    assert lists == [(0, 127, 1, 0), (0, 127, 0, 1), (0, 127, 0, 1), (1, 127, 0, 0)]
+    last = frames[-1]
+    assert [last.instance_id[y, x] for x, y in TINY_SPOTS] == [1, 2, 3, 4]
+    assert len({last.color[y, x].tobytes() for x, y in TINY_SPOTS}) == 4
+    for n, frame in enumerate(frames[:-1], 1):
+        same = np.ones((16, 64), bool)
+        for x, y in TINY_SPOTS[n:]:
+            same[y, x] = False
+        for name in ("color", "color_linear", "depth", "normal", "triangle_id", "instance_id"):
+            a, b = getattr(frame, name)[same], getattr(last, name)[same]
+            assert a.tobytes() == b.tobytes(), (n, name)
 
 
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which):
-    """A pair block's thread shades its pixels one after another: the relief hit (and
-    its self-shadowing) of a relief-mapped pixel must not carry over to the next pixel of
-    the block when that one shows a plain triangle. Tiny plain triangles sit in blocks of a
-    big relief-mapped triangle lit at a grazing angle; they must shade as they do when a third
-    triangle puts each block on the pixel list (one thread per pixel)."""
+    """A block's thread shades its pixels one after another: the relief hit (and its
+    self-shadowing) of a relief-mapped pixel must not carry over to the next pixel of the
+    block when that one shows a plain triangle. Tiny plain triangles sit in blocks of a big
+    relief-mapped triangle lit at a grazing angle, one per block (the pair list) and two
+    (the few list), each after a relief pixel; they must shade as they do when more
+    triangles put each block on the pixel list (one thread per pixel)."""
     rng = np.random.default_rng(3)
     hmap = rng.uniform(0, 1, (32, 32)).astype(np.float32)
     big_v = np.array([[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.5]])
@@ -516,10 +527,14 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
                          relief_shadow_steps=16)
 
     spots = [(8 * b + 5, 2 + b % 12) for b in range(8)]     # 2nd column of a 4 x 2 block, rows 2..9
+    # more tiny triangles per block: none (pair list), after the spot (few list), and four
+    # more filling the block's other row and last column (pixel list)
+    extras = [[], [(2, 0)], [(2, 0), (-1, 1), (0, 1), (1, 1), (2, 1)]]
     renderer = request.getfixturevalue(which)
     frames, lists = [], []
-    for extra in (False, True):
-        tris = [tiny_triangle(x, y) for x, y in spots] + ([tiny_triangle(x + 2, y) for x, y in spots] if extra else [])
+    for extra in extras:
+        tris = [tiny_triangle(x, y) for x, y in spots]
+        tris += [tiny_triangle(x + dx, y + (dy if y % 2 == 0 else -dy)) for x, y in spots for dx, dy in extra]
         scene = wr.Scene()
         scene.add(big, material=relief)
         scene.add(wr.Mesh.from_arrays(np.concatenate(tris), np.arange(3 * len(tris)).reshape(-1, 3)),
@@ -527,10 +542,11 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
         scene.add(wr.DirectionalLight(direction=(1, 0.3, -0.4), intensity=2.0))
         frames.append(renderer.render(scene, ndc_camera(64, 16), outputs=wr.OUTPUTS))
         lists.append(shade_lists(renderer))
-    assert lists == [(0, 120, 8), (8, 120, 0)]
+    assert lists == [(0, 120, 8, 0), (0, 120, 0, 8), (8, 120, 0, 0)]
     assert all(frames[0].instance_id[y, x] == 1 for x, y in spots)
-    for x, y in spots:
-        assert frames[0].color_linear[y, x].tobytes() == frames[1].color_linear[y, x].tobytes(), (x, y)
+    for frame in frames[:-1]:
+        for x, y in spots:
+            assert frame.color_linear[y, x].tobytes() == frames[-1].color_linear[y, x].tobytes(), (x, y)
 
 
 def test_clip_list_overflow_grows_and_reruns():

@@ -22,6 +22,7 @@ SHADOW_VIEW_WORDS = 24
 RECORD_BYTES = 64      # struct RasterTri
 CLIP_ENTRY_BYTES = 64  # struct ClipEntry
 COHERENT_BLOCK_BYTES = 16   # struct CoherentBlock (shared/outputs.wgsl)
+FEW_BLOCK_BYTES = 32        # struct FewBlock (shared/outputs.wgsl)
 STATUS_WORDS = 8
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
 STATUS_TILES, STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 4, 5, 6, 7

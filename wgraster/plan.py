@@ -6,8 +6,8 @@ file top to bottom is reading the pipeline:
     [tessellate] -> [transform] -> [per shadow map: raster (depth only)] ->
     [light_vertices] -> raster -> background (lists the 4 x 2 pixel blocks with geometry,
     writes the background into the others) -> shade (every pixel of the listed blocks: a
-    thread per block where its covered pixels show one triangle, another dispatch for those
-    that show two, else a thread per pixel)
+    thread per block where its covered pixels show one triangle, other dispatches for those
+    that show two and those that show three or four, else a thread per pixel)
     where raster = per chunk of triangles: [clear bins, cull_clusters (clusters of 64
     triangles that face away or lie outside the view are not listed), setup (+ small-triangle
     raster), clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
@@ -41,7 +41,7 @@ WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transfor
                         # clip, bin_count, bin_scatter, light_vertices, background)
 BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/outputs.wgsl)
 # shade's three grids and list lengths in the shade_grid buffer (outputs.wgsl)
-GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_WORDS = 0, 4, 8, 12
+GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
 MAX_GROUPS = 65535
 
 
@@ -228,12 +228,13 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
         Clear("shade_grid"),
         Dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if width % BLOCK_W == 0 else set()), ((
             Bind("frame"), Bind("vis"), Bind("pixel_blocks"), Bind("shade_grid"), Bind("out_color"),
-            *out_binds, Bind("coherent_blocks")),), linear_grid(shade_blocks(width, height))),
+            *out_binds, Bind("coherent_blocks"), Bind("few_blocks")),), linear_grid(shade_blocks(width, height))),
     ]
-    # coherent and pair blocks one thread per block (COHERENT, PAIRS), the others one thread
-    # per pixel
+    # coherent, pair and few blocks one thread per block (COHERENT, PAIRS, FEW), the others
+    # one thread per pixel
     for variant, blocks, grid in ((frozenset({"COHERENT"}), "coherent_blocks", GRID_COHERENT),
                                   (frozenset({"COHERENT", "PAIRS"}), "coherent_blocks", GRID_PAIRS),
+                                  (frozenset({"COHERENT", "FEW"}), "few_blocks", GRID_FEW),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
         steps.append(Dispatch("shade", out_defines | lighting | variant | instance, ((
             Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),

@@ -360,9 +360,11 @@ class Renderer:
         self._buffer("clip_grid", 16, _STORAGE | wgpu.BufferUsage.INDIRECT)
         self._buffer("shade_grid", 4 * GRID_WORDS, _STORAGE | wgpu.BufferUsage.INDIRECT)
         # shade's lists of pixel blocks (it stops at their lengths in shade_grid): block indices,
-        # and for coherent and pair blocks a CoherentBlock (shared/outputs.wgsl)
+        # and for coherent and pair blocks a CoherentBlock, for few blocks a FewBlock
+        # (shared/outputs.wgsl)
         self._buffer("pixel_blocks", shade_blocks(width, height) * 4, exact=True)
         self._buffer("coherent_blocks", shade_blocks(width, height) * pk.COHERENT_BLOCK_BYTES, exact=True)
+        self._buffer("few_blocks", shade_blocks(width, height) * pk.FEW_BLOCK_BYTES, exact=True)
         for name in ("positions", "normals", "faces", "vert_instance", "world_pos", "clusters",
                      "world_normal", "uvs", "textures", "texels", "tess_rows",
                      "tess_source"):

@@ -1,8 +1,8 @@
 // background: one thread per block of BLOCK_W x BLOCK_H pixels (outputs.wgsl). A block that
 // holds any geometry goes on one of shade's three lists, growing that list's indirect grid
 // (the coherent list when its covered pixels show one triangle, the pair list when they
-// show two, else the pixel list), and shade writes all of its pixels; an empty block gets
-// the background outputs here.
+// show two, the few list when they show three or four, else the pixel list), and shade
+// writes all of its pixels; an empty block gets the background outputs here.
 // With ALIGNED_BLOCKS (image width a multiple of BLOCK_W, so each of a block's rows starts
 // on a multiple of 4 pixels) a block row is read as 2 vec4 loads and written as one vec4
 // store per 32-bit output: on a CPU backend each load or store instruction costs about the
@@ -10,9 +10,9 @@
 // Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks
 //        (block indices), coherent_blocks (CoherentBlock: the block's index, its triangles
 //        and which pixels show which; the coherent list from the start, the pair list from
-//        the end), dispatch (the shade_grid buffer, cleared beforehand and named for
-//        grow_grid: the three grids and list lengths at GRID_PIXELS, GRID_COHERENT and
-//        GRID_PAIRS).
+//        the end), few_blocks (FewBlock entries), dispatch (the shade_grid buffer, cleared
+//        beforehand and named for grow_grid: the four grids and list lengths at
+//        GRID_PIXELS, GRID_COHERENT, GRID_PAIRS and GRID_FEW).
 #import types
 #import dispatch
 #import color
@@ -23,6 +23,7 @@
 @group(0) @binding(2) var<storage, read_write> pixel_blocks: array<u32>;
 @group(0) @binding(3) var<storage, read_write> dispatch: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> coherent_blocks: array<CoherentBlock>;
+@group(0) @binding(10) var<storage, read_write> few_blocks: array<FewBlock>;
 #ifdef ALIGNED_BLOCKS
 @group(0) @binding(1) var<storage, read> vis: array<vec4u>;             // two keys each
 @group(0) @binding(4) var<storage, read_write> out_color: array<vec4u>;
@@ -88,27 +89,29 @@ fn write_background(origin: vec2u) {
 #endif
 }
 
-// What a block shows so far: which pixels are covered (bit k: pixel k of the block), and
-// whether its covered pixels show at most two triangles: id keys `first` (the first
-// covered pixel's) and `second`, and the pixels that show another triangle than `first`.
+// What a block shows so far: which pixels are covered (bit k: pixel k of the block), how
+// many triangles (FEW_MAX + 1 once there are more), their id keys in the order the pixels
+// first show them, and per pixel which of them it shows (2 bits at bit 2k; `second`: bit k
+// for the pixels that show the second, as the pair list wants it).
 struct Seen {
     covered: u32,
-    few: bool,
-    first: u32,
+    count: u32,
+    tris: vec4u,
+    index: u32,
     second: u32,
-    other: u32,
 }
 
 fn see(seen: ptr<function, Seen>, key: vec2u, k: u32) {
     if (key.y != 0u) {
-        if ((*seen).covered == 0u) {
-            (*seen).first = key.x;
-            (*seen).second = key.x;
-        } else if (key.x != (*seen).first) {
-            (*seen).few = (*seen).few && (key.x == (*seen).second || (*seen).second == (*seen).first);
-            (*seen).second = key.x;
-            (*seen).other |= 1u << k;
-        }
+        let n = (*seen).count;
+        let t = (*seen).tris;
+        let hit = (vec4u(key.x) == t) & (vec4u(0u, 1u, 2u, 3u) < vec4u(n));
+        // the slot of key.x among the first n, else n (a new triangle; FEW_MAX: too many)
+        let slot = select(select(select(select(min(n, FEW_MAX), 3u, hit.w), 2u, hit.z), 1u, hit.y), 0u, hit.x);
+        (*seen).tris = select(t, vec4u(key.x), (vec4u(0u, 1u, 2u, 3u) == vec4u(slot)) & vec4<bool>(slot == n));
+        (*seen).count = select(n, n + 1u, slot == n);
+        (*seen).index |= (slot & 3u) << (2u * k);
+        (*seen).second |= select(0u, 1u << k, slot == 1u);
         (*seen).covered |= 1u << k;
     }
 }
@@ -126,19 +129,22 @@ fn see_row(seen: ptr<function, Seen>, p: u32, k0: u32) {
 }
 #endif
 
-// Append block b to the coherent or the pair list (with what shade needs of it, so that
-// shade does not read its keys again) or the pixel list, growing that list's grid.
+// Append block b to the coherent, the pair or the few list (with what shade needs of it,
+// so that shade does not read its keys again) or the pixel list, growing that list's grid.
 fn list_block(b: u32, seen: Seen) {
-    let pair = seen.second != seen.first;
-    let grid = select(GRID_PIXELS, select(GRID_COHERENT, GRID_PAIRS, pair), seen.few);
+    let n = seen.count;
+    let grid = select(select(select(GRID_PIXELS, GRID_FEW, n <= FEW_MAX), GRID_PAIRS, n == 2u), GRID_COHERENT, n == 1u);
     let k = atomicAdd(&dispatch[grid + 3u], 1u);
-    if (seen.few) {
-        coherent_blocks[select(k, arrayLength(&coherent_blocks) - 1u - k, pair)] =
-            CoherentBlock(b, ~seen.first, ~seen.second, seen.covered | (seen.other << SHADE_BLOCK));
+    let t = ~seen.tris;
+    if (n <= 2u) {
+        coherent_blocks[select(k, arrayLength(&coherent_blocks) - 1u - k, n == 2u)] =
+            CoherentBlock(b, t.x, select(t.x, t.y, n == 2u), seen.covered | (seen.second << SHADE_BLOCK));
+    } else if (n <= FEW_MAX) {
+        few_blocks[k] = FewBlock(vec4u(t.xyz, select(t.w, t.x, n == 3u)), b, seen.covered | (seen.index << SHADE_BLOCK));
     } else {
         pixel_blocks[k] = b;
     }
-    grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, seen.few));
+    grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, n <= FEW_MAX));
 }
 
 @compute @workgroup_size(64)
@@ -148,7 +154,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         return;
     }
     let origin = block_origin(b);
-    var seen = Seen(0u, true, 0u, 0u, 0u);
+    var seen = Seen(0u, 0u, vec4u(0u), 0u, 0u);
 #ifdef ALIGNED_BLOCKS
     let p = origin.y * frame.size.x + origin.x;
     see_row(&seen, p, 0u);

@@ -2,6 +2,7 @@
 // background listed (those holding any geometry): the COHERENT variant runs one thread per
 // block whose covered pixels show one triangle (gathered once for the block), with PAIRS
 // one thread per block that shows two (each gathered once, each pixel picking its own),
+// with FEW the same for blocks that show three or four,
 // the other one thread per pixel of the remaining blocks.
 //   key -> triangle -> perspective-correct barycentrics (where the pixel's view ray meets
 //   the triangle's plane, so near-clipped triangles interpolate correctly too) -> position
@@ -55,10 +56,14 @@
 @group(0) @binding(17) var<storage, read> uvs: array<vec2f>;
 @group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(19) var<storage, read> texels: array<vec4f>;
+#ifdef FEW
+@group(0) @binding(20) var<storage, read> blocks: array<FewBlock>;
+#else
 #ifdef COHERENT
 @group(0) @binding(20) var<storage, read> blocks: array<CoherentBlock>;
 #else
 @group(0) @binding(20) var<storage, read> blocks: array<u32>;
+#endif
 #endif
 // The camera's view rays, a uniform binding of their own (the frame buffer's second half)
 // rather than fields of `frame`: lavapipe (Mesa 22.3) can inline a uniform buffer's values
@@ -232,7 +237,7 @@ fn list_index(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
     return workgroup_index(wid, nwg) * (SHADE_WG / threads_per_block) + lid / threads_per_block;
 }
 
-#ifdef PAIRS
+#ifdef COHERENT
 // t1 where b, else t0, field by field (the per-pixel choice of a two-triangle block:
 // selects cost a CPU SIMD backend far less than gathering the triangle per pixel).
 fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
@@ -250,18 +255,33 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
 #endif
 
 #ifdef COHERENT
-// Coherent blocks (covered pixels show one triangle) and, with PAIRS, pair blocks (two):
-// one thread per block, which gathers each triangle once and writes each pixel of the
-// block (shaded where covered, the background's outputs elsewhere). Which pixel shows
-// which triangle comes with the list entry (background found it), so the block's keys are
-// not read again. The lists are apart because picking a triangle per pixel costs a CPU
-// SIMD backend its selects in every lane, and most blocks show one triangle (coherent
-// shade at 1080p on ico4 with the pick: 24.4 ms, without: 20.1).
+// Coherent blocks (covered pixels show one triangle), with PAIRS pair blocks (two) and
+// with FEW few blocks (three or four): one thread per block, which gathers each triangle
+// once and writes each pixel of the block (shaded where covered, the background's outputs
+// elsewhere). Which pixel shows which triangle comes with the list entry (background found
+// it), so the block's keys are not read again. The lists are apart because picking a
+// triangle per pixel costs a CPU SIMD backend its selects in every lane, and most blocks
+// show one triangle (coherent shade at 1080p on ico4 with the pick: 24.4 ms, without:
+// 20.1); a few block's three picks per pixel still cost far less than shading its pixels
+// one thread each, each gathering its triangle.
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     load_constants();
     let i = list_index(lid, wid, nwg, 1u);
+#ifdef FEW
+    if (i >= lists[GRID_FEW + 3u]) {
+        return;
+    }
+    let block = blocks[i];
+    let t0 = load_triangle(block.tris.x);
+    let t1 = load_triangle(block.tris.y);
+    let t2 = load_triangle(block.tris.z);
+    var t3 = t0;
+    if (block.tris.w != block.tris.x) {
+        t3 = load_triangle(block.tris.w);   // its loads are skipped where no lane has a fourth
+    }
+#else
 #ifdef PAIRS
     if (i >= lists[GRID_PAIRS + 3u]) {
         return;
@@ -276,14 +296,20 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     let block = blocks[i];
     let t0 = load_triangle(block.first);
 #endif
+#endif
     let origin = block_origin(block.block);
     for (var k = 0u; k < SHADE_BLOCK; k++) {
         let q = block_pixel(origin, k);
         if (in_image(q)) {
+#ifdef FEW
+            let s = (block.pixels >> (SHADE_BLOCK + 2u * k)) & 3u;
+            let t = pick(pick(t0, t1, (s & 1u) != 0u), pick(t2, t3, (s & 1u) != 0u), s >= 2u);
+#else
 #ifdef PAIRS
             let t = pick(t0, t1, (block.pixels & (1u << (SHADE_BLOCK + k))) != 0u);
 #else
             let t = t0;
+#endif
 #endif
             shade_pixel(q.y * frame.size.x + q.x, q, t, (block.pixels & (1u << k)) != 0u);
         }

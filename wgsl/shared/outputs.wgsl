@@ -8,10 +8,11 @@
 // geometry, and shade runs over those blocks only (a CPU backend runs every instruction
 // of a SIMD group, so pixels of the background would pay for all of shading; uncovered
 // pixels inside a listed block do, and get the background's outputs). Blocks whose
-// covered pixels show one triangle go on the coherent list and those that show two on the
-// pair list, both shaded one thread per block with each triangle gathered once (the
-// COHERENT variant of shade, and COHERENT with PAIRS, which picks each pixel's triangle);
-// the others are shaded one thread per pixel. A 4 x 2 block meets fewer triangles than
+// covered pixels show one triangle go on the coherent list, those that show two on the pair
+// list and those that show three or four (FEW_MAX) on the few list, all shaded one thread
+// per block with each triangle gathered once (the COHERENT variant of shade, and COHERENT
+// with PAIRS or FEW, which pick each pixel's triangle); the others are shaded one thread
+// per pixel. A 4 x 2 block meets fewer triangles than
 // an 8 x 1 one (a shorter perimeter), so more blocks are coherent or pairs: at 1080p the
 // pixel list holds 485k instead of 822k pixels on ico7, 181k instead of 415k on ico6.
 const BLOCK_W: u32 = 4u;
@@ -55,14 +56,26 @@ struct CoherentBlock {
 }
 const_assert 2u * SHADE_BLOCK <= 32u;
 
+// An entry of the few list: the id keys' triangles `tris` (the first again in w for three),
+// in the order the block's pixels first show them, the block's index, and in `pixels` bit
+// k for a covered pixel k and at bits SHADE_BLOCK + 2k which of `tris` it shows.
+const FEW_MAX: u32 = 4u;
+struct FewBlock {
+    tris: vec4u,
+    block: u32,
+    pixels: u32,
+}
+const_assert 3u * SHADE_BLOCK <= 32u;
+
 // words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
-// blocks, pair blocks) the grid's x, y, z and the list's length. The coherent list fills the
-// coherent_blocks buffer from its start and the pair list from its end (a block is on one
-// list at most, so they never meet); shade stops at each list's length.
+// blocks, pair blocks, few blocks) the grid's x, y, z and the list's length. The coherent
+// list fills the coherent_blocks buffer from its start and the pair list from its end (a
+// block is on one list at most, so they never meet); shade stops at each list's length.
 const GRID_PIXELS: u32 = 0u;
 const GRID_COHERENT: u32 = 4u;
 const GRID_PAIRS: u32 = 8u;
-const GRID_WORDS: u32 = 12u;
+const GRID_FEW: u32 = 12u;
+const GRID_WORDS: u32 = 16u;
 
 // Not in background's ALIGNED_BLOCKS variant, which declares the outputs as vec4 arrays.
 #ifndef ALIGNED_BLOCKS
