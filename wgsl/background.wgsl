@@ -1,5 +1,5 @@
 // background: one thread per block of BLOCK_W x BLOCK_H pixels (outputs.wgsl). A block that
-// holds any geometry goes on one of shade's three lists, growing that list's indirect grid
+// holds any geometry goes on one of shade's four lists, growing that list's indirect grid
 // (the coherent list when its covered pixels show one triangle, the pair list when they
 // show two, the few list when they show three or four, else the pixel list), and shade
 // writes all of its pixels; an empty block gets the background outputs here.
