@@ -40,7 +40,7 @@ DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transform, cull_clusters,
                         # clip, bin_count, bin_scatter, light_vertices, background)
 BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/outputs.wgsl)
-# shade's three grids and list lengths in the shade_grid buffer (outputs.wgsl)
+# shade's four grids and list lengths in the shade_grid buffer (outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
 MAX_GROUPS = 65535
 

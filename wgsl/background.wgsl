@@ -91,14 +91,12 @@ fn write_background(origin: vec2u) {
 
 // What a block shows so far: which pixels are covered (bit k: pixel k of the block), how
 // many triangles (FEW_MAX + 1 once there are more), their id keys in the order the pixels
-// first show them, and per pixel which of them it shows (2 bits at bit 2k; `second`: bit k
-// for the pixels that show the second, as the pair list wants it).
+// first show them, and per pixel which of them it shows (2 bits at bit 2k).
 struct Seen {
     covered: u32,
     count: u32,
     tris: vec4u,
     index: u32,
-    second: u32,
 }
 
 fn see(seen: ptr<function, Seen>, key: vec2u, k: u32) {
@@ -111,7 +109,6 @@ fn see(seen: ptr<function, Seen>, key: vec2u, k: u32) {
         (*seen).tris = select(t, vec4u(key.x), (vec4u(0u, 1u, 2u, 3u) == vec4u(slot)) & vec4<bool>(slot == n));
         (*seen).count = select(n, n + 1u, slot == n);
         (*seen).index |= (slot & 3u) << (2u * k);
-        (*seen).second |= select(0u, 1u << k, slot == 1u);
         (*seen).covered |= 1u << k;
     }
 }
@@ -138,7 +135,7 @@ fn list_block(b: u32, seen: Seen) {
     let t = ~seen.tris;
     if (n <= 2u) {
         coherent_blocks[select(k, arrayLength(&coherent_blocks) - 1u - k, n == 2u)] =
-            CoherentBlock(b, t.x, select(t.x, t.y, n == 2u), seen.covered | (seen.second << SHADE_BLOCK));
+            CoherentBlock(b, t.x, select(t.x, t.y, n == 2u), seen.covered | (seen.index << SHADE_BLOCK));
     } else if (n <= FEW_MAX) {
         few_blocks[k] = FewBlock(vec4u(t.xyz, select(t.w, t.x, n == 3u)), b, seen.covered | (seen.index << SHADE_BLOCK));
     } else {
@@ -154,7 +151,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
         return;
     }
     let origin = block_origin(b);
-    var seen = Seen(0u, 0u, vec4u(0u), 0u, 0u);
+    var seen = Seen(0u, 0u, vec4u(0u), 0u);
 #ifdef ALIGNED_BLOCKS
     let p = origin.y * frame.size.x + origin.x;
     see_row(&seen, p, 0u);

@@ -302,11 +302,11 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         let q = block_pixel(origin, k);
         if (in_image(q)) {
 #ifdef FEW
-            let s = (block.pixels >> (SHADE_BLOCK + 2u * k)) & 3u;
+            let s = shown_triangle(block.pixels, k);
             let t = pick(pick(t0, t1, (s & 1u) != 0u), pick(t2, t3, (s & 1u) != 0u), s >= 2u);
 #else
 #ifdef PAIRS
-            let t = pick(t0, t1, (block.pixels & (1u << (SHADE_BLOCK + k))) != 0u);
+            let t = pick(t0, t1, shown_triangle(block.pixels, k) != 0u);
 #else
             let t = t0;
 #endif

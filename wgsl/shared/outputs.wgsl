@@ -42,30 +42,32 @@ fn in_image(q: vec2u) -> bool {
     return q.x < frame.size.x && q.y < frame.size.y;
 }
 
-// An entry of the coherent or the pair list, filled by background: `block` is the block's
-// index, `first` and `second` the triangles its covered pixels show (the same one twice on
-// the coherent list; `first` the first covered pixel's), and bit
-// k of `pixels` says whether pixel k of the block is covered, bit SHADE_BLOCK + k whether
-// it shows `second` (bit masks: a CPU backend keeps arrays indexed by a loop counter in
-// memory).
+// The entries of the coherent, pair and few lists, filled by background, give a block's
+// index (`block`), the triangles its covered pixels show, in the order its pixels first
+// show them, and `pixels`: bit k says whether pixel k of the block is covered, bits
+// SHADE_BLOCK + 2k and up which of the block's triangles it shows (shown_triangle; bit
+// masks: a CPU backend keeps arrays indexed by a loop counter in memory).
+fn shown_triangle(pixels: u32, k: u32) -> u32 {
+    return (pixels >> (SHADE_BLOCK + 2u * k)) & 3u;
+}
+const_assert 3u * SHADE_BLOCK <= 32u;
+
+// An entry of the coherent or the pair list: triangles `first` and `second` (the same one
+// twice on the coherent list).
 struct CoherentBlock {
     block: u32,
     first: u32,
     second: u32,
     pixels: u32,
 }
-const_assert 2u * SHADE_BLOCK <= 32u;
 
-// An entry of the few list: the id keys' triangles `tris` (the first again in w for three),
-// in the order the block's pixels first show them, the block's index, and in `pixels` bit
-// k for a covered pixel k and at bits SHADE_BLOCK + 2k which of `tris` it shows.
+// An entry of the few list: triangles `tris` (the first again in w for three).
 const FEW_MAX: u32 = 4u;
 struct FewBlock {
     tris: vec4u,
     block: u32,
     pixels: u32,
 }
-const_assert 3u * SHADE_BLOCK <= 32u;
 
 // words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
 // blocks, pair blocks, few blocks) the grid's x, y, z and the list's length. The coherent
