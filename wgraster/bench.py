@@ -173,8 +173,6 @@ fn fs_main(v: Varyings, @builtin(front_facing) front: bool) -> @location(0) vec4
 """
 
 
-
-
 def _align(n: int, a: int) -> int:
     return -(-n // a) * a
 

@@ -6,7 +6,17 @@ import numpy as np
 
 from .camera import Camera
 from .clusters import cone_culling_applies
-from .scene import SHADING_MODES, AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
+from .scene import (
+    SHADING_MODES,
+    AmbientLight,
+    AreaLight,
+    DirectionalLight,
+    Light,
+    Material,
+    PointLight,
+    SpotLight,
+    direct_lights,
+)
 from .shadows import ShadowView
 
 FRAME_BYTES = 512      # one frame: struct Frame (240 bytes), then at FRAME_RAYS_OFFSET struct ViewRays
@@ -60,7 +70,7 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     tiles_x = -(-camera.width // TILE)
     tiles_y = -(-camera.height // TILE)
     w[48:52] = (camera.width, camera.height, tiles_x, tiles_y)
-    w[52] = sum(not isinstance(light, AmbientLight) for light in lights)
+    w[52] = len(direct_lights(lights))
     w[53] = small_dim
     w[54] = record_capacity
     w[55] = list_capacity
@@ -191,7 +201,7 @@ def pack_textures(textures: list) -> tuple[np.ndarray, np.ndarray]:
 def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:
     """Every non-ambient light (ambient ones are summed into Frame.ambient), with the range
     of its shadow views, in MAX_LIGHTS rows (the rest zero)."""
-    direct = [light for light in lights if not isinstance(light, AmbientLight)]
+    direct = direct_lights(lights)
     if len(direct) > MAX_LIGHTS:
         raise ValueError(f"the scene has {len(direct)} lights besides ambient ones; at most {MAX_LIGHTS} are supported")
     w = np.zeros((MAX_LIGHTS, LIGHT_WORDS), dtype=np.uint32)

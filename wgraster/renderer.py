@@ -15,7 +15,7 @@ from .clusters import CLUSTER, cluster_bounds, similarity_scale
 from .device import DeviceInfo, open_device, select_adapter
 from .frame import Frame
 from .plan import GRID_WORDS, Clear, Copy, Dispatch, ShadowMap, Step, build_plan, shade_blocks
-from .scene import AmbientLight, AreaLight, Light, Material, PointLight, Scene, SpotLight
+from .scene import AreaLight, Light, Material, PointLight, Scene, SpotLight, direct_lights
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
 from .tessellation import tessellate
@@ -30,7 +30,6 @@ PROFILED_WAIT = "wait+readback"
 TOTAL = "total"
 HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
 
-# output name -> (buffer, bytes per pixel)
 def first_use_order(faces: np.ndarray, num_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     """A renumbering of a mesh's vertices in the order its faces first use them (vertices no
     face uses last): ``order`` lists the old index of each new vertex, ``renumber`` maps old
@@ -59,7 +58,7 @@ def lighting_defines(lights: Iterable[Light]) -> frozenset[str]:
     point, spot and area lights compiled in only when the frame has them (a CPU backend would
     run it for every light), and the number of lights fixed when it is small."""
     lights = list(lights)
-    count = sum(not isinstance(li, AmbientLight) for li in lights)
+    count = len(direct_lights(lights))
     return frozenset(
         ({"AREA_LIGHTS"} if any(isinstance(li, AreaLight) for li in lights) else set()) |
         ({"LOCAL_LIGHTS"} if any(isinstance(li, PointLight | SpotLight) for li in lights) else set()) |
@@ -67,6 +66,7 @@ def lighting_defines(lights: Iterable[Light]) -> frozenset[str]:
         ({f"LIGHT_COUNT={count}"} if count <= FIXED_LIGHT_COUNTS else set()))
 
 
+# output name -> (buffer, bytes per pixel)
 _OUT_BUFFERS = {
     "color": ("out_color", 4), "color_linear": ("out_linear", 16), "depth": ("out_depth", 4),
     "normal": ("out_normal", 12), "triangle_id": ("out_ids", 8), "instance_id": ("out_ids", 8),

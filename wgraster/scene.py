@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -348,6 +349,12 @@ class AreaLight:
 
 Light = AmbientLight | DirectionalLight | PointLight | SpotLight | AreaLight
 LIGHT_TYPES = (AmbientLight, DirectionalLight, PointLight, SpotLight, AreaLight)
+
+
+def direct_lights(lights: Iterable[Light]) -> list[Light]:
+    """The lights that shading loops over, in scene order (ambient ones are summed into one
+    term instead): the rows of the lights buffer, which shadow views refer to by index."""
+    return [light for light in lights if not isinstance(light, AmbientLight)]
 
 
 @dataclass(eq=False)

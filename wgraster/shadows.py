@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import Camera, look_at_matrix, orthographic_matrix, perspective_matrix
-from .scene import AreaLight, DirectionalLight, Light, PointLight, Scene, SpotLight
+from .scene import AreaLight, DirectionalLight, PointLight, Scene, SpotLight, direct_lights
 
 CUBE_FACES = (((1, 0, 0), (0, -1, 0)), ((-1, 0, 0), (0, -1, 0)), ((0, 1, 0), (0, 0, 1)),
               ((0, -1, 0), (0, 0, -1)), ((0, 0, 1), (0, -1, 0)), ((0, 0, -1), (0, -1, 0)))
@@ -47,7 +47,7 @@ def _range_from(eye: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float,
 
 def shadow_views(scene: Scene) -> list[ShadowView]:
     """Every shadow map the scene's lights ask for, in light order (cube faces in a row)."""
-    direct: list[Light] = [light for light in scene.lights if hasattr(light, "shadow")]
+    direct = direct_lights(scene.lights)
     if all(light.shadow is None for light in direct):
         return []       # (before the bounds, which transform every vertex)
     lo, hi = scene.bounds()
