@@ -126,24 +126,31 @@ def test_both_visibility_paths_are_byte_identical(renderer, renderer32):
     assert np.array_equal(a.triangle_id, b.triangle_id)
 
 
-@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
-def test_a_single_instance_shades_as_one_of_several(renderer, shading):
+@pytest.mark.parametrize("shading,mirrored", [("flat", False), ("gouraud", False), ("phong", False),
+                                              ("flat", True), ("phong", True)])
+def test_a_single_instance_shades_as_one_of_several(renderer, shading, mirrored):
     """A scene with one mesh node is shaded by a variant that takes instance 0 for every
     pixel (SINGLE_INSTANCE); adding a second node out of view (a different material, so
-    the instance index matters) must not change a byte of the first node's pixels."""
+    the instance index matters) must not change a byte of the first node's pixels.
+    Mirrored, the sphere's front faces wind the other way and its face normals (flat
+    shading's normals) flip: both renders must take that from the sphere's instance, or
+    it shows its inside or is lit from within."""
     sphere = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3))
     material = wr.Material(color=(0.8, 0.3, 0.2), shading=shading, ks=0.6)
+    transform = wr.rotate_y(20) @ (wr.scale(-1, 1, 1) if mirrored else np.eye(4))
     cam = wr.Camera.look_at(eye=(0, 1, 4), target=(0, 0, 0), width=96, height=80)
     frames = []
     for extra in (False, True):
         scene = wr.Scene()
         if extra:   # behind the camera, first, so the visible sphere is instance 1
             scene.add(sphere, material=wr.Material(color=(0.1, 0.9, 0.1)), transform=wr.translate(0, 0, 9))
-        scene.add(sphere, material=material, transform=wr.rotate_y(20))
+        scene.add(sphere, material=material, transform=transform)
         scene.add(wr.DirectionalLight(direction=(-1, -2, -1)))
         scene.add(wr.PointLight(position=(1, 2, 2), intensity=4))
         frames.append(renderer.render(scene, cam, outputs=ALL))
     one, two = frames
+    # the outside faces the camera: nearer than the sphere's centre (at distance ~4.12)
+    assert np.nanmin(np.where(one.depth < np.inf, one.depth, np.nan)) < 3.3
     assert (one.instance_id >= 0).mean() > 0.15 and set(np.unique(two.instance_id)) == {-1, 1}
     for name in ("color", "color_linear", "depth", "normal", "triangle_id"):
         assert getattr(one, name).tobytes() == getattr(two, name).tobytes(), name
