@@ -318,11 +318,13 @@ class RenderPipelineBaseline:
                  "rows_per_image": h}, (w, h, 1))
         dev.queue.submit([enc.finish()])
         self.staging.map_sync(wgpu.MapMode.READ)
-        raw = np.frombuffer(self.staging.read_mapped(copy=True), np.uint8)
-        self.staging.unmap()
-        rows = raw.reshape(2, h, self.row_bytes)[:, :, : 4 * w]
-        color = rows[0].reshape(h, w, 4).copy()
-        depth = rows[1].copy().view(np.float32).reshape(h, w)
+        try:    # one copy per output out of the mapped staging buffer, as wgraster's reads
+            raw = np.frombuffer(self.staging.read_mapped(copy=False), np.uint8)
+            rows = raw.reshape(2, h, self.row_bytes)[:, :, : 4 * w]
+            color = rows[0].reshape(h, w, 4).copy()
+            depth = rows[1].copy().view(np.float32).reshape(h, w)
+        finally:
+            self.staging.unmap()
         return color, depth
 
     def release(self) -> None:
