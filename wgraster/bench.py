@@ -30,6 +30,7 @@ from .cli import parse_size
 from .renderer import HOST_TIMINGS, Renderer, lighting_defines
 from .scene import AmbientLight, DirectionalLight, Material, Mesh, Scene
 from .shaders import override_constants, preprocess_source
+from .shadows import ShadowView, shadow_views
 from .transforms import translate
 
 Size = tuple[int, int]
@@ -103,6 +104,7 @@ SCENES: dict[str, Callable[[], Scene]] = {
     "ico8": lambda: icosphere_scene(8),
     "grid8x8": sphere_grid_scene,
     "overdraw": overdraw_scene,
+    "shadows": lambda: shadow_scene(True),
 }
 
 
@@ -133,11 +135,13 @@ _RENDER_WGSL = """
 @group(0) @binding(1) var<storage, read> instances: array<Instance>;
 @group(0) @binding(2) var<storage, read> materials: array<Material>;
 @group(0) @binding(3) var<uniform> lights: array<Light, MAX_LIGHTS>;
-// declared for the shared lighting code; unused without SHADOWS / DETAIL, so not bound
+// declared for the shared lighting code; with SHADOWS (and SHADOW_TEXTURE) the shadow views
+// and the shadow maps as layers of a depth texture are bound, the others never are
 @group(1) @binding(0) var<storage, read> shadow_views: array<ShadowView>;
 @group(1) @binding(1) var<storage, read> shadow_maps: array<u32>;
 @group(1) @binding(2) var<storage, read> textures: array<TextureInfo>;
 @group(1) @binding(3) var<storage, read> texels: array<vec4f>;
+@group(1) @binding(4) var shadow_depth: texture_depth_2d_array;
 
 struct Varyings {
     @builtin(position) clip: vec4f,
@@ -172,6 +176,27 @@ fn fs_main(v: Varyings, @builtin(front_facing) front: bool) -> @location(0) vec4
 }
 """
 
+# The shadow maps' pass: depth only (no fragment shader), both faces, into one layer each.
+_SHADOW_WGSL = """
+#import types
+
+@group(0) @binding(0) var<uniform> light_view_proj: mat4x4f;
+@group(0) @binding(1) var<storage, read> instances: array<Instance>;
+
+@vertex
+fn vs_shadow(@location(0) pos: vec3f, @location(2) inst_index: u32) -> @builtin(position) vec4f {
+    return light_view_proj * vec4f((instances[inst_index].model * vec4f(pos, 1.0)).xyz, 1.0);
+}
+"""
+
+
+# positions, normals (float32x3) and the instance index (uint32) per vertex
+_VERTEX_BUFFERS = [
+    {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]},
+    {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 1}]},
+    {"array_stride": 4, "attributes": [{"format": "uint32", "offset": 0, "shader_location": 2}]},
+]
+
 
 def _align(n: int, a: int) -> int:
     return -(-n // a) * a
@@ -182,42 +207,60 @@ class RenderPipelineBaseline:
     of color.wgsl, depth32float with ``less``), colour and depth read back each frame.
 
     Implements the Phong shading mode only (the benchmark's scenes use nothing else); culling
-    follows each material's ``double_sided`` as in wgraster.
+    follows each material's ``double_sided`` as in wgraster. Shadow maps, where the scene's
+    lights ask for them, are drawn first by a depth-only pass per map (both faces, the light
+    cameras of ``wgraster.shadows``) into the layers of one depth texture, which the same
+    shadow lookup as wgraster's reads (``SHADOW_TEXTURE`` in shared/shadow.wgsl); all maps
+    must then have one resolution.
     """
 
     def __init__(self, device: wgpu.GPUDevice):
         self.device = device
-        stages = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
+        vertex, fragment = wgpu.ShaderStage.VERTEX, wgpu.ShaderStage.FRAGMENT
+        stages = vertex | fragment
         entries = [{"binding": 0, "visibility": stages, "buffer": {"type": "uniform"}}]
         entries += [{"binding": b, "visibility": stages, "buffer": {"type": "read-only-storage"}}
                     for b in (1, 2)]
         entries.append({"binding": 3, "visibility": stages, "buffer": {"type": "uniform"}})  # lights
         self.group_layout = device.create_bind_group_layout(entries=entries)
-        self.layout = device.create_pipeline_layout(bind_group_layouts=[self.group_layout])
+        self.shadow_group_layout = device.create_bind_group_layout(entries=[
+            {"binding": 0, "visibility": fragment, "buffer": {"type": "read-only-storage"}},
+            {"binding": 4, "visibility": fragment,
+             "texture": {"sample_type": "depth", "view_dimension": "2d-array"}}])
+        self.layouts = {False: device.create_pipeline_layout(bind_group_layouts=[self.group_layout]),
+                        True: device.create_pipeline_layout(
+                            bind_group_layouts=[self.group_layout, self.shadow_group_layout])}
+        self.view_group_layout = device.create_bind_group_layout(entries=[
+            {"binding": 0, "visibility": vertex, "buffer": {"type": "uniform"}},
+            {"binding": 1, "visibility": vertex, "buffer": {"type": "read-only-storage"}}])
+        module = device.create_shader_module(label="bench_shadow", code=preprocess_source(_SHADOW_WGSL))
+        self.shadow_pipeline = device.create_render_pipeline(
+            layout=device.create_pipeline_layout(bind_group_layouts=[self.view_group_layout]),
+            vertex={"module": module, "entry_point": "vs_shadow", "buffers": _VERTEX_BUFFERS},
+            primitive={"topology": "triangle-list", "cull_mode": "none"},
+            depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"})
         # per set of lighting defines, as wgraster's own (its directional and ambient lights
         # only, and their count fixed, for the benchmark's scenes): pipeline per cull mode
         self._variants: dict[frozenset[str], dict[str, wgpu.GPURenderPipeline]] = {}
         self.pipelines: dict[str, wgpu.GPURenderPipeline] = {}
         self._buffers: list[wgpu.GPUBuffer] = []
         self._size: Size | None = None
+        self.shadow_passes: list[tuple[wgpu.GPUTextureView, wgpu.GPUBindGroup]] = []
+        self.shadow_group: wgpu.GPUBindGroup | None = None
 
     def _compile(self, defines: frozenset[str]) -> dict[str, wgpu.GPURenderPipeline]:
         if defines not in self._variants:
             module = self.device.create_shader_module(
                 label="bench_render", code=preprocess_source(_RENDER_WGSL, defines))
-            self._variants[defines] = {cull: self._pipeline(module, cull, override_constants(defines))
+            self._variants[defines] = {cull: self._pipeline(module, cull, override_constants(defines),
+                                                            "SHADOWS" in defines)
                                        for cull in ("back", "none")}
         return self._variants[defines]
 
-    def _pipeline(self, module, cull: str, constants: dict[str, float]) -> wgpu.GPURenderPipeline:
-        vertex_buffers = [
-            {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]},
-            {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 1}]},
-            {"array_stride": 4, "attributes": [{"format": "uint32", "offset": 0, "shader_location": 2}]},
-        ]
+    def _pipeline(self, module, cull: str, constants: dict[str, float], shadows: bool) -> wgpu.GPURenderPipeline:
         return self.device.create_render_pipeline(
-            layout=self.layout,
-            vertex={"module": module, "entry_point": "vs_main", "buffers": vertex_buffers},
+            layout=self.layouts[shadows],
+            vertex={"module": module, "entry_point": "vs_main", "buffers": _VERTEX_BUFFERS},
             primitive={"topology": "triangle-list", "front_face": "ccw", "cull_mode": cull},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True,
                            "depth_compare": "less"},
@@ -231,9 +274,12 @@ class RenderPipelineBaseline:
         return buf
 
     def load(self, scene: Scene) -> None:
-        """Upload the scene's geometry, instances, materials and lights (once per scene)."""
+        """Upload the scene's geometry, instances, materials, lights and shadow views (once
+        per scene: the light cameras depend on the scene's bounds only)."""
         self.release()
-        self.pipelines = self._compile(lighting_defines(scene.lights))
+        views = shadow_views(scene)
+        defines = lighting_defines(scene.lights)
+        self.pipelines = self._compile(defines | {"SHADOWS", "SHADOW_TEXTURE"} if views else defines)
         nodes = [n for n in scene.nodes if n.mesh is not None]
         materials: list[Material] = []
         mat_index: dict[int, int] = {}
@@ -252,6 +298,7 @@ class RenderPipelineBaseline:
         faces = [n.mesh.faces.astype(np.uint32) + np.uint32(s)
                  for n, s in zip(nodes, starts[:-1], strict=True)]
         self.index_buffer = self._upload(np.concatenate(faces), wgpu.BufferUsage.INDEX)
+        self.index_count = 3 * sum(n.mesh.num_triangles for n in nodes)
         # Consecutive nodes with the same cull mode share one draw call.
         self.draws: list[list] = []
         first = 0
@@ -264,18 +311,46 @@ class RenderPipelineBaseline:
                 self.draws.append([cull, first, count])
             first += count
         tri_offsets = np.cumsum([0] + [n.mesh.num_triangles for n in nodes])[:-1].tolist()
-        instances = pk.pack_instances([n.world_transform() for n in nodes],
-                                      [mat_index[id(n.material)] for n in nodes], tri_offsets,
-                                      list(range(len(nodes))), [1] * len(nodes))
+        instances = self._upload(pk.pack_instances(
+            [n.world_transform() for n in nodes], [mat_index[id(n.material)] for n in nodes], tri_offsets,
+            list(range(len(nodes))), [1] * len(nodes)), storage)
         self.frame_buffer = self._upload(np.zeros(pk.FRAME_BYTES // 4, np.uint32),
                                          wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
-        resources = [self.frame_buffer, self._upload(instances, storage),
+        resources = [self.frame_buffer, instances,
                      self._upload(pk.pack_materials(materials, {}), storage),
-                     self._upload(pk.pack_lights(scene.lights, []),
+                     self._upload(pk.pack_lights(scene.lights, views),
                                   wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)]
         self.bind_group = self.device.create_bind_group(layout=self.group_layout, entries=[
             {"binding": i, "resource": {"buffer": b, "offset": 0, "size": b.size}}
             for i, b in enumerate(resources)])
+        self._shadow_maps(views, instances)
+
+    def _shadow_maps(self, views: list[ShadowView], instances: wgpu.GPUBuffer) -> None:
+        """The depth texture with one layer per shadow view, a bind group per view for its
+        pass, and the main pass's group 1 (the views and the texture)."""
+        self.shadow_passes, self.shadow_group = [], None
+        if not views:
+            return
+        res = {v.camera.width for v in views}
+        if len(res) != 1:
+            raise ValueError("the benchmark's render pipeline needs every shadow map at one resolution")
+        r = res.pop()
+        self.shadow_texture = self.device.create_texture(
+            size=(r, r, len(views)), format="depth32float",
+            usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.TEXTURE_BINDING)
+        for k, v in enumerate(views):
+            view_proj = pk.mat_cols(v.camera.projection_matrix @ v.camera.view_matrix)
+            matrix = self._upload(view_proj.astype(np.float32), wgpu.BufferUsage.UNIFORM)
+            group = self.device.create_bind_group(layout=self.view_group_layout, entries=[
+                {"binding": 0, "resource": {"buffer": matrix, "offset": 0, "size": matrix.size}},
+                {"binding": 1, "resource": {"buffer": instances, "offset": 0, "size": instances.size}}])
+            layer = self.shadow_texture.create_view(dimension="2d", base_array_layer=k, array_layer_count=1)
+            self.shadow_passes.append((layer, group))
+        packed = self._upload(pk.pack_shadow_views(views, [k * r * r for k in range(len(views))]),
+                              wgpu.BufferUsage.STORAGE)
+        self.shadow_group = self.device.create_bind_group(layout=self.shadow_group_layout, entries=[
+            {"binding": 0, "resource": {"buffer": packed, "offset": 0, "size": packed.size}},
+            {"binding": 4, "resource": self.shadow_texture.create_view(dimension="2d-array")}])
 
     def _targets(self, width: int, height: int) -> None:
         if self._size == (width, height):
@@ -288,24 +363,37 @@ class RenderPipelineBaseline:
         self.row_bytes = _align(width * 4, 256)
         self.staging = self.device.create_buffer(size=2 * self.row_bytes * height, usage=_MAP_READ)
 
+    def _draw_all(self, rp) -> None:
+        for slot, buf in enumerate(self.vertex_buffers):
+            rp.set_vertex_buffer(slot, buf)
+        rp.set_index_buffer(self.index_buffer, "uint32")
+
     def render(self, scene: Scene, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
-        """Draw the loaded scene; returns colour (H, W, 4) uint8 and NDC depth (H, W) float32
-        (1.0 where nothing was drawn)."""
+        """Draw the loaded scene (its shadow maps first); returns colour (H, W, 4) uint8 and
+        NDC depth (H, W) float32 (1.0 where nothing was drawn)."""
         w, h = camera.width, camera.height
         self._targets(w, h)
         dev = self.device
         dev.queue.write_buffer(self.frame_buffer, 0, pk.pack_frame(camera, scene.lights,
                                                                    scene.background, 0, 0, 0, 0))
         enc = dev.create_command_encoder()
+        for layer, group in self.shadow_passes:
+            sp = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
+                "view": layer, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
+            sp.set_pipeline(self.shadow_pipeline)
+            sp.set_bind_group(0, group)
+            self._draw_all(sp)
+            sp.draw_indexed(self.index_count)
+            sp.end()
         rp = enc.begin_render_pass(
             color_attachments=[{"view": self.views[0], "clear_value": scene.background,
                                 "load_op": "clear", "store_op": "store"}],
             depth_stencil_attachment={"view": self.views[1], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"})
         rp.set_bind_group(0, self.bind_group)
-        for slot, buf in enumerate(self.vertex_buffers):
-            rp.set_vertex_buffer(slot, buf)
-        rp.set_index_buffer(self.index_buffer, "uint32")
+        if self.shadow_group is not None:
+            rp.set_bind_group(1, self.shadow_group)
+        self._draw_all(rp)
         for cull, first, count in self.draws:
             rp.set_pipeline(self.pipelines[cull])
             rp.draw_indexed(count, 1, first)
@@ -428,8 +516,8 @@ def shadow_scene(shadows: bool) -> Scene:
 
 
 def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup: int) -> str:
-    """wgraster with and without shadow maps on the same scene (the render-pipeline baseline
-    has no shadows, so this is wgraster against itself)."""
+    """What the shadow maps cost wgraster: the same scene with and without them (the main
+    table's ``shadows`` rows hold the scene with its maps against the render pipeline's)."""
     body = []
     for size in sizes:
         ms = {}

@@ -2,11 +2,18 @@
 // `normal offset` (+ half the PCF kernel width times the slope, except for area lights)
 // texels along the geometric normal (on the light's side) and `light offset` texels towards the light, then compared with the stored depth of the nearest occluder;
 // PCF averages the comparison over a kernel of texels. Needs `shadow_views` and
-// `shadow_maps` declared by the including pass.
+// `shadow_maps` (or, with SHADOW_TEXTURE, `shadow_depth`) declared by the including pass.
 
 fn stored_key(v: ShadowView, x: i32, y: i32) -> u32 {
     let r = i32(v.map.y);
-    return shadow_maps[v.map.x + u32(clamp(y, 0, r - 1) * r + clamp(x, 0, r - 1))];
+    let t = vec2i(clamp(x, 0, r - 1), clamp(y, 0, r - 1));
+#ifdef SHADOW_TEXTURE
+    // The benchmark's render pipeline: its maps are the layers of a depth texture (1.0 where
+    // nothing was drawn, which no receiver in the light's view is behind), all of one size.
+    return depth_key(textureLoad(shadow_depth, t, i32(v.map.x / u32(r * r)), 0));
+#else
+    return shadow_maps[v.map.x + u32(t.y * r + t.x)];
+#endif
 }
 
 // Distance along the light's axis of a perspective shadow-map depth.

@@ -1,0 +1,45 @@
+"""The benchmark's render-pipeline baseline draws what wgraster draws, shadows included, so
+that the ratios compare the same image."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wgraster as wr
+from wgraster import bench
+
+
+def _rp(renderer, scene, camera):
+    rp = bench.RenderPipelineBaseline(renderer.device)
+    rp.load(scene)
+    try:
+        return rp.render(scene, camera)
+    finally:
+        rp.release()
+
+
+def test_the_baseline_draws_the_shadow_maps_wgraster_draws(renderer):
+    """The shadow scene (a directional and a spot light, both with maps): the baseline's
+    depth-only passes and texture lookups give the image wgraster gives to within a few
+    pixels along the shadows' edges, and an image that its no-shadow version is not."""
+    size = (320, 180)
+    shadowed, plain = bench.shadow_scene(True), bench.shadow_scene(False)
+    camera = bench.framing_camera(shadowed, *size)
+    rp_color, rp_depth = _rp(renderer, shadowed, camera)
+    rp_plain, _ = _rp(renderer, plain, camera)
+    wg = renderer.render(shadowed, camera, outputs=("color", "depth"))
+    covered = np.isfinite(wg.depth)
+    assert np.array_equal(covered, rp_depth < 1.0)
+    darker = (rp_plain[..., :3].astype(int) - rp_color[..., :3]).max(-1) > 20
+    assert darker.sum() > 0.02 * covered.sum()          # the spheres' shadows on the floor
+    differ = np.abs(rp_color[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 2
+    assert differ.sum() < 0.002 * covered.sum()
+
+
+def test_the_baseline_wants_one_shadow_map_size(renderer):
+    scene = bench.shadow_scene(False)
+    scene.add(wr.DirectionalLight(direction=(0, -1, 0), shadow=wr.Shadow(resolution=512)))
+    scene.add(wr.DirectionalLight(direction=(1, -1, 0), shadow=wr.Shadow(resolution=256)))
+    with pytest.raises(ValueError, match="one resolution"):
+        bench.RenderPipelineBaseline(renderer.device).load(scene)
