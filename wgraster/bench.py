@@ -583,16 +583,27 @@ def results_table(rows: list[Row]) -> str:
           f"{r.color_diff:.2f}"] for r in rows])
 
 
+SHADOW_PASSES = "shadow maps"     # per-pass column: every pass of every shadow view, summed
+
+
 def passes_table(rows: list[Row]) -> str:
-    """Per-pass medians of ``Frame.timings`` (ms) for every row, and the sum of the GPU passes
-    (every entry but the host-side ``HOST_TIMINGS`` and the scene-change transform, which the
-    timed frames skip) to hold against the host's wait."""
-    keys = list(dict.fromkeys(k for r in rows for k in r.passes))
+    """Per-pass medians of ``Frame.timings`` (ms) for every row (the shadow views' passes in
+    one column), and the sum of the GPU passes (every entry but the host-side
+    ``HOST_TIMINGS`` and the scene-change transform, which the timed frames skip) to hold
+    against the host's wait."""
+    def cells(r: Row) -> dict[str, float]:
+        out = {SHADOW_PASSES: 0.0} if any(k.startswith("shadow ") for x in rows for k in x.passes) else {}
+        for k, v in r.passes.items():
+            key = SHADOW_PASSES if k.startswith("shadow ") else k
+            out[key] = out.get(key, 0.0) + v
+        return out
+    table = [cells(r) for r in rows]
+    keys = list(dict.fromkeys(k for t in table for k in t))
     gpu = [k for k in keys if k not in HOST_TIMINGS and k != TRANSFORM_AFTER_CHANGE]
     return markdown_table(
         ["scene", "size"] + keys + ["sum of passes"],
-        [[r.scene, _size(r.size)] + [f"{r.passes.get(k, 0.0):.2f}" for k in keys]
-         + [f"{sum(r.passes.get(k, 0.0) for k in gpu):.2f}"] for r in rows])
+        [[r.scene, _size(r.size)] + [f"{t.get(k, 0.0):.2f}" for k in keys]
+         + [f"{sum(t.get(k, 0.0) for k in gpu):.2f}"] for r, t in zip(rows, table, strict=True)])
 
 
 def memory_table(rows: list[Row]) -> str:
