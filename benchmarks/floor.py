@@ -1,0 +1,117 @@
+"""How much of the render pipeline's frame the unavoidable passes alone take.
+
+For each scene and size: the render-pipeline baseline's frame, wgraster's frame, and three
+of wgraster's costs measured without ``profile=True``'s per-pass waits: ``setup`` and
+``shade`` as differences of prefixes of the frame's own command buffer (the steps up to and
+including the pass, minus the steps before it, each submitted whole and waited for once),
+and the readback of colour and depth alone (the GPU idle). ``shade`` + readback is what
+any deferred design pays for the covered pixels' shading and the outputs; on dense meshes
+``setup`` (every triangle fetched, snapped and written) joins it. Their ratios to the
+render pipeline's frame bound what the rest of the frame could ever win.
+
+    python benchmarks/floor.py [--scenes NAME ...] [--sizes WxH ...] [--reps N]
+
+Uses the renderer's internals (the recorded plan) and measures; no test asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from wgraster import Renderer, bench
+from wgraster.cli import parse_size
+from wgraster.plan import Dispatch
+
+OUTPUTS = ("color", "depth")
+
+
+def _recorder(renderer: Renderer) -> dict:
+    """Keep the steps and reads of every frame the renderer executes."""
+    seen: dict = {}
+    execute = renderer._execute
+
+    def wrapped(steps, reads, profile):
+        seen["steps"], seen["reads"] = steps, reads
+        return execute(steps, reads, profile)
+
+    renderer._execute = wrapped
+    seen["execute"] = execute
+    return seen
+
+
+def _submit(renderer: Renderer, steps) -> float:
+    """Record ``steps`` into one command buffer, submit it, wait; ms."""
+    dev = renderer.device
+    enc = dev.create_command_encoder()
+    for step in steps:
+        renderer._record(enc, step, None)
+    dev.queue.read_buffer(renderer._buffers["unused"])      # idle first
+    t0 = time.perf_counter()
+    dev.queue.submit([enc.finish()])
+    dev.queue.read_buffer(renderer._buffers["unused"])
+    return (time.perf_counter() - t0) * 1e3
+
+
+def measure(renderer: Renderer, seen: dict, name: str, size: tuple[int, int], reps: int) -> list[str]:
+    """One table row: medians over ``reps`` interleaved repetitions."""
+    scene = bench.SCENES[name]()
+    camera = bench.framing_camera(scene, *size)
+    baseline = bench.RenderPipelineBaseline(renderer.device)
+    baseline.load(scene)
+    try:
+        baseline.render(scene, camera)
+        for _ in range(2):      # warm-up; the second frame is the steady state's plan
+            renderer.render(scene, camera, outputs=OUTPUTS)
+        steps = seen["steps"]
+        reads = [r for r in seen["reads"] if r.startswith("out_")]
+        at = {p: [k for k, s in enumerate(steps) if isinstance(s, Dispatch) and s.timing_name == p]
+              for p in ("setup", "shade")}
+        t: dict[str, list[float]] = {k: [] for k in ("setup", "shade", "readback", "frame", "rp")}
+        for _ in range(reps):
+            t["setup"].append(_submit(renderer, steps[:at["setup"][-1] + 1])
+                              - _submit(renderer, steps[:at["setup"][0]]))
+            t["shade"].append(_submit(renderer, steps[:at["shade"][-1] + 1])
+                              - _submit(renderer, steps[:at["shade"][0]]))
+            t0 = time.perf_counter()
+            seen["execute"]([], reads, False)           # no steps: the reads alone
+            t["readback"].append((time.perf_counter() - t0) * 1e3)
+            t0 = time.perf_counter()
+            renderer.render(scene, camera, outputs=OUTPUTS)
+            t["frame"].append((time.perf_counter() - t0) * 1e3)
+            t0 = time.perf_counter()
+            baseline.render(scene, camera)
+            t["rp"].append((time.perf_counter() - t0) * 1e3)
+    finally:
+        baseline.release()
+    m = {k: statistics.median(v) for k, v in t.items()}
+    floor = m["shade"] + m["readback"]
+    ms = [f"{m[k]:.2f}" for k in ("rp", "frame")] + [f"{m['frame'] / m['rp']:.2f}"]
+    ms += [f"{m[k]:.2f}" for k in ("setup", "shade", "readback")]
+    return [name, f"{size[0]}x{size[1]}", *ms, f"{floor / m['rp']:.2f}", f"{(floor + m['setup']) / m['rp']:.2f}"]
+
+
+HEADER = ["scene", "size", "render-pipeline ms", "wgraster ms", "ratio", "setup ms", "shade ms",
+          "readback ms", "shade + readback, ratio", "+ setup, ratio"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenes", nargs="+", choices=list(bench.SCENES), metavar="NAME",
+                    default=["ico4", "ico6", "ico7", "ico8", "grid8x8"])
+    ap.add_argument("--sizes", nargs="+", type=parse_size, metavar="WxH", default=[(512, 512), (1920, 1080)])
+    ap.add_argument("--reps", type=int, default=9, help="interleaved repetitions (default 9)")
+    args = ap.parse_args(argv)
+    if args.reps < 1:
+        ap.error("--reps must be at least 1")
+    with Renderer() as renderer:
+        seen = _recorder(renderer)
+        print(bench.machine_line(renderer) + "\n")
+        rows = [measure(renderer, seen, name, size, args.reps) for size in args.sizes for name in args.scenes]
+    print(bench.markdown_table(HEADER, rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
