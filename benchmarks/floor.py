@@ -22,26 +22,28 @@ import time
 
 from wgraster import Renderer, bench
 from wgraster.cli import parse_size
-from wgraster.plan import Dispatch
+from wgraster.plan import Dispatch, Step
 
 OUTPUTS = ("color", "depth")
 
 
-def _recorder(renderer: Renderer) -> dict:
-    """Keep the steps and reads of every frame the renderer executes."""
-    seen: dict = {}
-    execute = renderer._execute
+class _Recorder:
+    """Keeps the steps and reads of every frame the renderer executes (``execute`` is the
+    renderer's own, unwrapped)."""
 
-    def wrapped(steps, reads, profile):
-        seen["steps"], seen["reads"] = steps, reads
-        return execute(steps, reads, profile)
+    def __init__(self, renderer: Renderer):
+        self.steps: list[Step] = []
+        self.reads: list[str] = []
+        self.execute = renderer._execute
 
-    renderer._execute = wrapped
-    seen["execute"] = execute
-    return seen
+        def wrapped(steps: list[Step], reads: list[str], profile: bool):
+            self.steps, self.reads = steps, reads
+            return self.execute(steps, reads, profile)
+
+        renderer._execute = wrapped
 
 
-def _submit(renderer: Renderer, steps) -> float:
+def _submit(renderer: Renderer, steps: list[Step]) -> float:
     """Record ``steps`` into one command buffer, submit it, wait; ms."""
     dev = renderer.device
     enc = dev.create_command_encoder()
@@ -54,8 +56,24 @@ def _submit(renderer: Renderer, steps) -> float:
     return (time.perf_counter() - t0) * 1e3
 
 
-def measure(renderer: Renderer, seen: dict, name: str, size: tuple[int, int], reps: int) -> list[str]:
-    """One table row: medians over ``reps`` interleaved repetitions."""
+def _pass_ms(renderer: Renderer, steps: list[Step], name: str) -> float:
+    """What the dispatches of pass ``name`` add to the frame's command buffer: per run of
+    consecutive steps that are its dispatches (one per chunk and phase for setup, the four
+    lists for shade), the prefix through the run minus the prefix before it."""
+    mine = [k for k, s in enumerate(steps) if isinstance(s, Dispatch) and s.timing_name == name]
+    runs = []
+    for k in mine:
+        if runs and k == runs[-1][1] + 1:
+            runs[-1][1] = k
+        else:
+            runs.append([k, k])
+    return sum(_submit(renderer, steps[:last + 1]) - _submit(renderer, steps[:first]) for first, last in runs)
+
+
+def measure(renderer: Renderer, recorder: _Recorder, name: str, size: tuple[int, int],
+            reps: int) -> dict[str, float]:
+    """Medians (ms) over ``reps`` interleaved repetitions: ``rp`` and ``frame`` (both
+    renderers' frames), ``setup``, ``shade``, ``readback``."""
     scene = bench.SCENES[name]()
     camera = bench.framing_camera(scene, *size)
     baseline = bench.RenderPipelineBaseline(renderer.device)
@@ -64,18 +82,14 @@ def measure(renderer: Renderer, seen: dict, name: str, size: tuple[int, int], re
         baseline.render(scene, camera)
         for _ in range(2):      # warm-up; the second frame is the steady state's plan
             renderer.render(scene, camera, outputs=OUTPUTS)
-        steps = seen["steps"]
-        reads = [r for r in seen["reads"] if r.startswith("out_")]
-        at = {p: [k for k, s in enumerate(steps) if isinstance(s, Dispatch) and s.timing_name == p]
-              for p in ("setup", "shade")}
+        steps = recorder.steps
+        reads = [r for r in recorder.reads if r.startswith("out_")]
         t: dict[str, list[float]] = {k: [] for k in ("setup", "shade", "readback", "frame", "rp")}
         for _ in range(reps):
-            t["setup"].append(_submit(renderer, steps[:at["setup"][-1] + 1])
-                              - _submit(renderer, steps[:at["setup"][0]]))
-            t["shade"].append(_submit(renderer, steps[:at["shade"][-1] + 1])
-                              - _submit(renderer, steps[:at["shade"][0]]))
+            t["setup"].append(_pass_ms(renderer, steps, "setup"))
+            t["shade"].append(_pass_ms(renderer, steps, "shade"))
             t0 = time.perf_counter()
-            seen["execute"]([], reads, False)           # no steps: the reads alone
+            recorder.execute([], reads, False)          # no steps: the reads alone
             t["readback"].append((time.perf_counter() - t0) * 1e3)
             t0 = time.perf_counter()
             renderer.render(scene, camera, outputs=OUTPUTS)
@@ -85,7 +99,11 @@ def measure(renderer: Renderer, seen: dict, name: str, size: tuple[int, int], re
             t["rp"].append((time.perf_counter() - t0) * 1e3)
     finally:
         baseline.release()
-    m = {k: statistics.median(v) for k, v in t.items()}
+    return {k: statistics.median(v) for k, v in t.items()}
+
+
+def row(name: str, size: tuple[int, int], m: dict[str, float]) -> list[str]:
+    """The table row of ``measure``'s medians, with their ratios to the render pipeline's frame."""
     floor = m["shade"] + m["readback"]
     ms = [f"{m[k]:.2f}" for k in ("rp", "frame")] + [f"{m['frame'] / m['rp']:.2f}"]
     ms += [f"{m[k]:.2f}" for k in ("setup", "shade", "readback")]
@@ -106,9 +124,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.reps < 1:
         ap.error("--reps must be at least 1")
     with Renderer() as renderer:
-        seen = _recorder(renderer)
+        recorder = _Recorder(renderer)
         print(bench.machine_line(renderer) + "\n")
-        rows = [measure(renderer, seen, name, size, args.reps) for size in args.sizes for name in args.scenes]
+        rows = [row(name, size, measure(renderer, recorder, name, size, args.reps))
+                for size in args.sizes for name in args.scenes]
     print(bench.markdown_table(HEADER, rows))
     return 0
 

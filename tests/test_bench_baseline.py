@@ -37,6 +37,33 @@ def test_the_baseline_draws_the_shadow_maps_wgraster_draws(renderer):
     assert differ.sum() < 0.002 * covered.sum()
 
 
+def _with_open_casters(scene: wr.Scene) -> wr.Scene:
+    """Two one-sided squares above the floor beside the spheres, one facing up (towards both
+    lights), one facing down (away from them, and seen from behind by the camera, which
+    therefore never draws it)."""
+    corners = np.array([[0, 0, 0], [1, 0, 0], [0, 0, 1], [1, 0, 1]], float)
+    down = wr.Mesh.from_arrays(corners, np.array([[0, 1, 2], [1, 3, 2]]))
+    up = wr.Mesh.from_arrays(corners, np.array([[0, 2, 1], [1, 2, 3]]))
+    scene.add(down, transform=wr.translate(3.4, 0.3, 0.6))
+    scene.add(up, transform=wr.translate(-4.4, 0.3, 0.6))
+    return scene
+
+
+def test_open_surfaces_cast_the_same_shadows_in_both(renderer):
+    """Shadow maps draw both faces: each square, facing towards the lights or away from
+    them, shadows the floor in wgraster's image and, the same, in the baseline's."""
+    w, h = 320, 180
+    camera = wr.Camera.look_at(eye=(0, 5, 6.5), target=(0, -1, 0), width=w, height=h)
+    scene = _with_open_casters(bench.shadow_scene(True))
+    rp_color, _ = _rp(renderer, scene, camera)
+    wg = renderer.render(scene, camera, outputs=("color", "depth"))
+    alone = renderer.render(bench.shadow_scene(True), camera, outputs=("color",)).color
+    theirs = (alone[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 20
+    assert theirs[:, : w // 2].sum() > 100 and theirs[:, w // 2:].sum() > 100   # both squares'
+    differ = np.abs(rp_color[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 2
+    assert differ.sum() < 0.002 * np.isfinite(wg.depth).sum()
+
+
 def test_the_baseline_wants_one_shadow_map_size(renderer):
     scene = bench.shadow_scene(False)
     scene.add(wr.DirectionalLight(direction=(0, -1, 0), shadow=wr.Shadow(resolution=512)))

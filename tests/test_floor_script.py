@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from wgraster.plan import Clear, Dispatch
+
 SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "floor.py"
 
 
@@ -18,18 +20,37 @@ def load():
     return module
 
 
-def test_every_row_is_printed_and_adds_up(capsys):
+def test_every_row_is_printed(capsys):
     floor = load()
     assert floor.main(["--scenes", "ico2", "grid8x8", "--sizes", "64x48", "--reps", "1"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "---" not in line]
     assert rows[0].strip("| ").split(" | ") == floor.HEADER
     assert [r.split(" | ")[0][2:] for r in rows[1:]] == ["ico2", "grid8x8"]
-    for r in rows[1:]:
-        c = r.strip(" |").split(" | ")
-        rp, wg, ratio, setup, shade, read, floor_ratio, with_setup = map(float, c[2:])
-        assert rp > 0 and wg > 0 and read > 0 and abs(ratio - wg / rp) < 0.02
-        assert abs(floor_ratio - (shade + read) / rp) < 0.02
-        assert abs(with_setup - (shade + read + setup) / rp) < 0.02
+
+
+def test_a_row_holds_the_measured_times_and_their_ratios(renderer):
+    """Two setup dispatches (the 32-bit path's two phases) are timed as two prefix
+    differences, not as the span between them; the row's ratios are of its own times."""
+    floor = load()
+    recorder = floor._Recorder(renderer)
+    m = floor.measure(renderer, recorder, "grid8x8", (64, 48), 1)
+    assert set(m) == {"rp", "frame", "setup", "shade", "readback"}
+    assert m["rp"] > 0 and m["frame"] > 0 and m["readback"] > 0
+    cells = floor.row("grid8x8", (64, 48), m)
+    assert cells[:2] == ["grid8x8", "64x48"]
+    assert [float(c) for c in cells[2:]] == pytest.approx(
+        [m["rp"], m["frame"], m["frame"] / m["rp"], m["setup"], m["shade"], m["readback"],
+         (m["shade"] + m["readback"]) / m["rp"], (m["shade"] + m["readback"] + m["setup"]) / m["rp"]],
+        abs=0.006)
+    spans = []
+    floor._submit = lambda r, steps: spans.append(len(steps)) or 0.0
+    steps = [Dispatch("setup", frozenset(), ()), Clear("vis"), Dispatch("setup", frozenset(), ()),
+             Dispatch("shade", frozenset(), ()), Dispatch("shade", frozenset(), ())]
+    floor._pass_ms(renderer, steps, "setup")
+    assert spans == [1, 0, 3, 2]
+    spans.clear()
+    floor._pass_ms(renderer, steps, "shade")
+    assert spans == [5, 3]
 
 
 def test_bad_repetitions_are_refused(capsys):

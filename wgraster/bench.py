@@ -236,15 +236,17 @@ class RenderPipelineBaseline:
         module = device.create_shader_module(label="bench_shadow", code=preprocess_source(_SHADOW_WGSL))
         self.shadow_pipeline = device.create_render_pipeline(
             layout=device.create_pipeline_layout(bind_group_layouts=[self.view_group_layout]),
-            vertex={"module": module, "entry_point": "vs_shadow", "buffers": _VERTEX_BUFFERS},
+            vertex={"module": module, "entry_point": "vs_shadow",
+                    "buffers": [_VERTEX_BUFFERS[0], _VERTEX_BUFFERS[2]]},   # no normals
             primitive={"topology": "triangle-list", "cull_mode": "none"},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"})
-        # per set of lighting defines, as wgraster's own (its directional and ambient lights
-        # only, and their count fixed, for the benchmark's scenes): pipeline per cull mode
+        # per set of lighting defines, as wgraster's own (light kinds, their count fixed when
+        # small, SHADOWS): pipeline per cull mode
         self._variants: dict[frozenset[str], dict[str, wgpu.GPURenderPipeline]] = {}
         self.pipelines: dict[str, wgpu.GPURenderPipeline] = {}
         self._buffers: list[wgpu.GPUBuffer] = []
         self._size: Size | None = None
+        self.shadow_texture: wgpu.GPUTexture | None = None
         self.shadow_passes: list[tuple[wgpu.GPUTextureView, wgpu.GPUBindGroup]] = []
         self.shadow_group: wgpu.GPUBindGroup | None = None
 
@@ -278,6 +280,8 @@ class RenderPipelineBaseline:
         per scene: the light cameras depend on the scene's bounds only)."""
         self.release()
         views = shadow_views(scene)
+        if len({v.camera.width for v in views}) > 1:
+            raise ValueError("the benchmark's render pipeline needs every shadow map at one resolution")
         defines = lighting_defines(scene.lights)
         self.pipelines = self._compile(defines | {"SHADOWS", "SHADOW_TEXTURE"} if views else defines)
         nodes = [n for n in scene.nodes if n.mesh is not None]
@@ -328,13 +332,9 @@ class RenderPipelineBaseline:
     def _shadow_maps(self, views: list[ShadowView], instances: wgpu.GPUBuffer) -> None:
         """The depth texture with one layer per shadow view, a bind group per view for its
         pass, and the main pass's group 1 (the views and the texture)."""
-        self.shadow_passes, self.shadow_group = [], None
         if not views:
             return
-        res = {v.camera.width for v in views}
-        if len(res) != 1:
-            raise ValueError("the benchmark's render pipeline needs every shadow map at one resolution")
-        r = res.pop()
+        r = views[0].camera.width
         self.shadow_texture = self.device.create_texture(
             size=(r, r, len(views)), format="depth32float",
             usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.TEXTURE_BINDING)
@@ -346,8 +346,8 @@ class RenderPipelineBaseline:
                 {"binding": 1, "resource": {"buffer": instances, "offset": 0, "size": instances.size}}])
             layer = self.shadow_texture.create_view(dimension="2d", base_array_layer=k, array_layer_count=1)
             self.shadow_passes.append((layer, group))
-        packed = self._upload(pk.pack_shadow_views(views, [k * r * r for k in range(len(views))]),
-                              wgpu.BufferUsage.STORAGE)
+        # under SHADOW_TEXTURE a view's map word holds its layer rather than its first texel
+        packed = self._upload(pk.pack_shadow_views(views, list(range(len(views)))), wgpu.BufferUsage.STORAGE)
         self.shadow_group = self.device.create_bind_group(layout=self.shadow_group_layout, entries=[
             {"binding": 0, "resource": {"buffer": packed, "offset": 0, "size": packed.size}},
             {"binding": 4, "resource": self.shadow_texture.create_view(dimension="2d-array")}])
@@ -363,8 +363,8 @@ class RenderPipelineBaseline:
         self.row_bytes = _align(width * 4, 256)
         self.staging = self.device.create_buffer(size=2 * self.row_bytes * height, usage=_MAP_READ)
 
-    def _draw_all(self, rp) -> None:
-        for slot, buf in enumerate(self.vertex_buffers):
+    def _bind_geometry(self, rp: wgpu.GPURenderPassEncoder, buffers: list[wgpu.GPUBuffer]) -> None:
+        for slot, buf in enumerate(buffers):
             rp.set_vertex_buffer(slot, buf)
         rp.set_index_buffer(self.index_buffer, "uint32")
 
@@ -382,7 +382,7 @@ class RenderPipelineBaseline:
                 "view": layer, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
             sp.set_pipeline(self.shadow_pipeline)
             sp.set_bind_group(0, group)
-            self._draw_all(sp)
+            self._bind_geometry(sp, [self.vertex_buffers[0], self.vertex_buffers[2]])
             sp.draw_indexed(self.index_count)
             sp.end()
         rp = enc.begin_render_pass(
@@ -393,7 +393,7 @@ class RenderPipelineBaseline:
         rp.set_bind_group(0, self.bind_group)
         if self.shadow_group is not None:
             rp.set_bind_group(1, self.shadow_group)
-        self._draw_all(rp)
+        self._bind_geometry(rp, self.vertex_buffers)
         for cull, first, count in self.draws:
             rp.set_pipeline(self.pipelines[cull])
             rp.draw_indexed(count, 1, first)
@@ -416,10 +416,14 @@ class RenderPipelineBaseline:
         return color, depth
 
     def release(self) -> None:
-        """Free the scene's buffers (targets are kept for the next scene of the same size)."""
+        """Free the scene's buffers and shadow maps (targets are kept for the next scene of the
+        same size)."""
         for b in self._buffers:
             b.destroy()
         self._buffers.clear()
+        if self.shadow_texture is not None:
+            self.shadow_texture.destroy()
+        self.shadow_texture, self.shadow_passes, self.shadow_group = None, [], None
 
 
 # -- measuring ---------------------------------------------------------------------------------
@@ -591,8 +595,10 @@ def passes_table(rows: list[Row]) -> str:
     one column), and the sum of the GPU passes (every entry but the host-side
     ``HOST_TIMINGS`` and the scene-change transform, which the timed frames skip) to hold
     against the host's wait."""
+    shadows = any(k.startswith("shadow ") for r in rows for k in r.passes)
+
     def cells(r: Row) -> dict[str, float]:
-        out = {SHADOW_PASSES: 0.0} if any(k.startswith("shadow ") for x in rows for k in x.passes) else {}
+        out = {SHADOW_PASSES: 0.0} if shadows else {}
         for k, v in r.passes.items():
             key = SHADOW_PASSES if k.startswith("shadow ") else k
             out[key] = out.get(key, 0.0) + v

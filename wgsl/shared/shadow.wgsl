@@ -9,8 +9,9 @@ fn stored_key(v: ShadowView, x: i32, y: i32) -> u32 {
     let t = vec2i(clamp(x, 0, r - 1), clamp(y, 0, r - 1));
 #ifdef SHADOW_TEXTURE
     // The benchmark's render pipeline: its maps are the layers of a depth texture (1.0 where
-    // nothing was drawn, which no receiver in the light's view is behind), all of one size.
-    return depth_key(textureLoad(shadow_depth, t, i32(v.map.x / u32(r * r)), 0));
+    // nothing was drawn, which no receiver in the light's view is behind), all of one size,
+    // and map.x is the view's layer.
+    return depth_key(textureLoad(shadow_depth, t, i32(v.map.x), 0));
 #else
     return shadow_maps[v.map.x + u32(t.y * r + t.x)];
 #endif
