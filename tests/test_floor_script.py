@@ -3,25 +3,14 @@ measures; no test asserts a time)."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
+from conftest import load_benchmark
 
 from wgraster.plan import Clear, Dispatch
 
-SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "floor.py"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("floor", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 def test_every_row_is_printed(capsys):
-    floor = load()
+    floor = load_benchmark("floor")
     assert floor.main(["--scenes", "ico2", "grid8x8", "--sizes", "64x48", "--reps", "1"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "---" not in line]
     assert rows[0].strip("| ").split(" | ") == floor.HEADER
@@ -31,7 +20,7 @@ def test_every_row_is_printed(capsys):
 def test_a_row_holds_the_measured_times_and_their_ratios(renderer):
     """Two setup dispatches (the 32-bit path's two phases) are timed as two prefix
     differences, not as the span between them; the row's ratios are of its own times."""
-    floor = load()
+    floor = load_benchmark("floor")
     recorder = floor._Recorder(renderer)
     m = floor.measure(renderer, recorder, "grid8x8", (64, 48), 1)
     assert set(m) == {"rp", "frame", "setup", "shade", "readback"}
@@ -55,5 +44,5 @@ def test_a_row_holds_the_measured_times_and_their_ratios(renderer):
 
 def test_bad_repetitions_are_refused(capsys):
     with pytest.raises(SystemExit) as exc:
-        load().main(["--reps", "0"])
+        load_benchmark("floor").main(["--reps", "0"])
     assert exc.value.code == 2 and "--reps" in capsys.readouterr().err

@@ -3,23 +3,12 @@ script measures; no test asserts a time)."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "lavapipe_costs.py"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("lavapipe_costs", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from conftest import load_benchmark
 
 
 def test_every_kernel_runs_and_prints_a_row(capsys):
-    costs = load()
+    costs = load_benchmark("lavapipe_costs")
     assert costs.main(["--invocations", "4096"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "---" not in line]
     assert [r.split(" | ")[0][2:] for r in rows[1:]] == list(costs.KERNELS)
@@ -31,5 +20,5 @@ def test_every_kernel_runs_and_prints_a_row(capsys):
 @pytest.mark.parametrize("bad", ["100", "0", str(1 << 22)])
 def test_bad_invocation_counts_are_refused(bad, capsys):
     with pytest.raises(SystemExit) as exc:
-        load().main(["--invocations", bad])
+        load_benchmark("lavapipe_costs").main(["--invocations", bad])
     assert exc.value.code == 2 and "multiple of 64" in capsys.readouterr().err
