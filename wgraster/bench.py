@@ -27,6 +27,7 @@ import wgpu
 from . import packing as pk
 from .camera import Camera
 from .cli import parse_size
+from .plan import SHADOW_LABEL
 from .renderer import HOST_TIMINGS, Renderer, lighting_defines
 from .scene import AmbientLight, DirectionalLight, Material, Mesh, Scene
 from .shaders import override_constants, preprocess_source
@@ -301,8 +302,9 @@ class RenderPipelineBaseline:
         ]
         faces = [n.mesh.faces.astype(np.uint32) + np.uint32(s)
                  for n, s in zip(nodes, starts[:-1], strict=True)]
-        self.index_buffer = self._upload(np.concatenate(faces), wgpu.BufferUsage.INDEX)
-        self.index_count = 3 * sum(n.mesh.num_triangles for n in nodes)
+        indices = np.concatenate(faces)
+        self.index_buffer = self._upload(indices, wgpu.BufferUsage.INDEX)
+        self.index_count = indices.size
         # Consecutive nodes with the same cull mode share one draw call.
         self.draws: list[list] = []
         first = 0
@@ -537,7 +539,7 @@ def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup
             ms[shadows] = statistics.median(times)
             if shadows:
                 prof = renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings
-                shadow_ms = sum(v for k, v in prof.items() if k.startswith("shadow"))
+                shadow_ms = sum(v for k, v in prof.items() if k.startswith(SHADOW_LABEL))
         body.append([_size(size), f"{ms[False]:.1f}", f"{ms[True]:.1f}", f"{ms[True] - ms[False]:.1f}",
                      f"{ms[True] / ms[False]:.2f}", f"{shadow_ms:.1f}"])
     return markdown_table(["size", "no shadows ms", "2 shadow maps ms", "cost ms", "ratio",
@@ -595,12 +597,12 @@ def passes_table(rows: list[Row]) -> str:
     one column), and the sum of the GPU passes (every entry but the host-side
     ``HOST_TIMINGS`` and the scene-change transform, which the timed frames skip) to hold
     against the host's wait."""
-    shadows = any(k.startswith("shadow ") for r in rows for k in r.passes)
+    shadows = any(k.startswith(SHADOW_LABEL) for r in rows for k in r.passes)
 
     def cells(r: Row) -> dict[str, float]:
         out = {SHADOW_PASSES: 0.0} if shadows else {}
         for k, v in r.passes.items():
-            key = SHADOW_PASSES if k.startswith("shadow ") else k
+            key = SHADOW_PASSES if k.startswith(SHADOW_LABEL) else k
             out[key] = out.get(key, 0.0) + v
         return out
     table = [cells(r) for r in rows]

@@ -43,6 +43,7 @@ BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/
 # shade's four grids and list lengths in the shade_grid buffer (outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
 MAX_GROUPS = 65535
+SHADOW_LABEL = "shadow "    # prefix of the shadow views' pass names in Frame.timings
 
 
 @dataclass(frozen=True)
@@ -211,7 +212,7 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
         for k, sm in enumerate(shadows):
             frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
-            steps += _raster(frame, target, frozenset({"DEPTH_ONLY"}), chunks, "shadow ",
+            steps += _raster(frame, target, frozenset({"DEPTH_ONLY"}), chunks, SHADOW_LABEL,
                              binning, culling, k + 1)
     if num_vertices and gouraud:
         steps.append(Dispatch("light_vertices", frozenset(lighting), ((

@@ -30,6 +30,7 @@ PROFILED_WAIT = "wait+readback"
 TOTAL = "total"
 HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
 
+
 def first_use_order(faces: np.ndarray, num_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     """A renumbering of a mesh's vertices in the order its faces first use them (vertices no
     face uses last): ``order`` lists the old index of each new vertex, ``renumber`` maps old
