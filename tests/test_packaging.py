@@ -17,7 +17,7 @@ def test_wheel_contains_shaders_and_renders(tmp_path):
     wheel = next(tmp_path.glob("wgraster-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     shipped = {n for n in names if n.endswith(".wgsl")}
-    expected = {f"wgraster/wgsl/{p.relative_to(ROOT / 'wgsl').as_posix()}" for p in (ROOT / "wgsl").rglob("*.wgsl")}
+    expected = {f"wgraster/wgsl/{p.relative_to(ROOT / 'wgraster' / 'wgsl').as_posix()}" for p in (ROOT / "wgraster" / "wgsl").rglob("*.wgsl")}
     assert expected and expected <= shipped
     target = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)],

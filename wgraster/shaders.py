@@ -10,13 +10,16 @@ declaration the source keeps inside ``#ifdef NAME``) to VALUE when the pipeline 
 from __future__ import annotations
 
 import re
-from pathlib import Path
+from importlib.resources import files
+from typing import TYPE_CHECKING
 
 import wgpu
 
-_HERE = Path(__file__).resolve().parent
-# A source checkout keeps the shaders beside the package; a wheel installs them inside it.
-SHADER_DIR = _HERE.parent / "wgsl" if (_HERE.parent / "wgsl").is_dir() else _HERE / "wgsl"
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
+
+# The shaders ship inside the package (wgraster/wgsl/, shared modules in wgsl/shared/).
+SHADER_DIR: Traversable = files("wgraster") / "wgsl"
 
 _DIRECTIVE = re.compile(r"^\s*#(import|ifdef|ifndef|else|endif)\b\s*(\w*)\s*$")
 _BINDING = re.compile(
@@ -28,19 +31,19 @@ class ShaderError(RuntimeError):
     """A shader file is missing or its preprocessor directives do not balance."""
 
 
-def _read(path: Path) -> str:
+def _read(path: Traversable) -> str:
     try:
         return path.read_text()
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         raise ShaderError(f"shader file not found: {path}") from None
 
 
-def preprocess(name: str, defines: frozenset[str] = frozenset(), root: Path = SHADER_DIR) -> str:
+def preprocess(name: str, defines: frozenset[str] = frozenset(), root: Traversable = SHADER_DIR) -> str:
     """Return the WGSL source of pass ``name`` with imports inlined once and variants chosen."""
     return preprocess_source(_read(root / f"{name}.wgsl"), defines, root, origin=f"{name}.wgsl")
 
 
-def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Path = SHADER_DIR,
+def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Traversable = SHADER_DIR,
                       origin: str = "<source>") -> str:
     """The same for WGSL source text (for example a custom pass that imports shared files)."""
     seen: set[str] = set()
@@ -88,7 +91,7 @@ def override_constants(defines: frozenset[str]) -> dict[str, float]:
 class PipelineCache:
     """Compiled compute pipelines of one device, keyed by (pass name, defines)."""
 
-    def __init__(self, device: wgpu.GPUDevice, root: Path = SHADER_DIR):
+    def __init__(self, device: wgpu.GPUDevice, root: Traversable = SHADER_DIR):
         self.device = device
         self.root = root
         self._pipelines: dict[tuple[str, frozenset[str]], wgpu.GPUComputePipeline] = {}
