@@ -2,7 +2,8 @@
 # One-stop set-up and entry point on Debian/Ubuntu:
 #   ./run.sh demo [OUT.png]   install what is missing, render the built-in demo scene
 #   ./run.sh test [ARGS...]   install what is missing, run the test suite (pytest ARGS)
-#   ./run.sh bench [ARGS...]  install what is missing, run the benchmark
+#   ./run.sh bench [ARGS...]  install what is missing, run the benchmark (benchmarks/bench.py ARGS;
+#                             --help lists them)
 # It installs the Vulkan CPU driver (apt: mesa-vulkan-drivers) and python3-venv when absent,
 # creates .venv/ and installs wgraster into it (editable) with its test tools.
 set -euo pipefail
@@ -34,6 +35,6 @@ shift || true
 case "$cmd" in
   demo)  exec .venv/bin/wgraster render -o "${1:-demo.png}" ;;
   test)  exec .venv/bin/python -m pytest -q "$@" ;;
-  bench) exec .venv/bin/wgraster bench "$@" ;;
+  bench) exec .venv/bin/python benchmarks/bench.py "$@" ;;
   *) echo "usage: ./run.sh demo [OUT.png] | test [PYTEST ARGS] | bench [ARGS]" >&2; exit 2 ;;
 esac

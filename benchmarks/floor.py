@@ -11,18 +11,25 @@ render pipeline's frame bound what the rest of the frame could ever win.
 
     python benchmarks/floor.py [--scenes NAME ...] [--sizes WxH ...] [--reps N]
 
-Uses the renderer's internals (the recorded plan) and measures; no test asserts a time.
+Records the renderer's plan (``Renderer.execute``) and measures; no test asserts a time.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import sys
 import time
 
-from wgraster import Renderer, bench
+from wgraster import Renderer
 from wgraster.cli import parse_size
 from wgraster.plan import Dispatch, Step
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))     # the other benchmark scripts
+from baseline import RenderPipelineBaseline  # noqa: E402
+from bench import machine_line, markdown_table  # noqa: E402
+from scenes import SCENES, framing_camera  # noqa: E402
 
 OUTPUTS = ("color", "depth")
 
@@ -34,25 +41,22 @@ class _Recorder:
     def __init__(self, renderer: Renderer):
         self.steps: list[Step] = []
         self.reads: list[str] = []
-        self.execute = renderer._execute
+        self.execute = renderer.execute
 
         def wrapped(steps: list[Step], reads: list[str], profile: bool):
             self.steps, self.reads = steps, reads
             return self.execute(steps, reads, profile)
 
-        renderer._execute = wrapped
+        renderer.execute = wrapped
 
 
 def _submit(renderer: Renderer, steps: list[Step]) -> float:
     """Record ``steps`` into one command buffer, submit it, wait; ms."""
-    dev = renderer.device
-    enc = dev.create_command_encoder()
-    for step in steps:
-        renderer._record(enc, step, None)
-    dev.queue.read_buffer(renderer._buffers["unused"])      # idle first
+    commands = renderer.executor.encode(steps)
+    renderer.executor.wait()                               # idle first
     t0 = time.perf_counter()
-    dev.queue.submit([enc.finish()])
-    dev.queue.read_buffer(renderer._buffers["unused"])
+    renderer.device.queue.submit([commands])
+    renderer.executor.wait()
     return (time.perf_counter() - t0) * 1e3
 
 
@@ -74,9 +78,9 @@ def measure(renderer: Renderer, recorder: _Recorder, name: str, size: tuple[int,
             reps: int) -> dict[str, float]:
     """Medians (ms) over ``reps`` interleaved repetitions: ``rp`` and ``frame`` (both
     renderers' frames), ``setup``, ``shade``, ``readback``."""
-    scene = bench.SCENES[name]()
-    camera = bench.framing_camera(scene, *size)
-    baseline = bench.RenderPipelineBaseline(renderer.device)
+    scene = SCENES[name]()
+    camera = framing_camera(scene, *size)
+    baseline = RenderPipelineBaseline(renderer.device)
     baseline.load(scene)
     try:
         baseline.render(scene, camera)
@@ -116,7 +120,7 @@ HEADER = ["scene", "size", "render-pipeline ms", "wgraster ms", "ratio", "setup 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenes", nargs="+", choices=list(bench.SCENES), metavar="NAME",
+    ap.add_argument("--scenes", nargs="+", choices=list(SCENES), metavar="NAME",
                     default=["ico4", "ico6", "ico7", "ico8", "grid8x8"])
     ap.add_argument("--sizes", nargs="+", type=parse_size, metavar="WxH", default=[(512, 512), (1920, 1080)])
     ap.add_argument("--reps", type=int, default=9, help="interleaved repetitions (default 9)")
@@ -125,10 +129,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--reps must be at least 1")
     with Renderer() as renderer:
         recorder = _Recorder(renderer)
-        print(bench.machine_line(renderer) + "\n")
+        print(machine_line(renderer) + "\n")
         rows = [row(name, size, measure(renderer, recorder, name, size, args.reps))
                 for size in args.sizes for name in args.scenes]
-    print(bench.markdown_table(HEADER, rows))
+    print(markdown_table(HEADER, rows))
     return 0
 
 

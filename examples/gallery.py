@@ -145,8 +145,7 @@ def relief():
     y, x = np.indices((256, 256)) / 256
     bricks = ((np.abs((x * 4) % 1 - 0.5) < 0.42) & (np.abs((y * 8 + 0.5 * (np.floor(x * 4) % 2)) % 1 - 0.5) < 0.38))
     return textured_quad(wr.Material(texture=wr.Texture(checker(256, 256) * 0 + (0.7, 0.35, 0.25)), ks=0.1,
-                                     displacement_map=wr.Texture(bricks.astype(float), srgb=False),
-                                     displacement_scale=0.08))
+                                     relief=wr.Relief(wr.Texture(bricks.astype(float), srgb=False), depth=0.08)))
 
 
 def normal_map():
@@ -166,9 +165,8 @@ def displacement():
     y, x = (np.indices((128, 128)) + 0.5) / 128
     h = 0.5 + 0.5 * np.sin(2 * np.pi * 3 * x) * np.sin(2 * np.pi * 3 * y)
     scene, cam = textured_quad(wr.Material(color=(0.8, 0.6, 0.4), ks=0.2,
-                                           displacement_map=wr.Texture(h, srgb=False),
-                                           displacement_mode="geometry", displacement_scale=0.25,
-                                           tessellation=48))
+                                           displacement=wr.Displacement(wr.Texture(h, srgb=False), scale=0.25,
+                                                                        tessellation=48)))
     scene.lights[1].shadow = wr.Shadow(resolution=1024)
     return scene, cam
 

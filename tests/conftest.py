@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -14,6 +15,31 @@ from reference import rasterize
 import wgraster as wr
 
 ARTIFACTS = os.path.join(os.path.dirname(__file__), "..", "test-artifacts")
+
+
+# -- slow tests: skipped by default, run with --slow or in CI ---------------------------------
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--slow", action="store_true", default=False,
+                     help="also run the tests marked slow (as CI does: environment variable CI set)")
+
+
+def run_slow(config: pytest.Config) -> bool:
+    """Slow tests run with ``--slow``, or when the environment variable CI is set to anything
+    but "", "0" or "false" (CI runs ``bash .ci/run`` with CI=true)."""
+    return config.getoption("--slow") or os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    return "slow tests: " + ("run" if run_slow(config) else "skipped (run them with --slow or CI=true)")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if run_slow(config):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --slow (or CI=true), e.g. ./run.sh test --slow")
+    for item in items:
+        if item.get_closest_marker("slow") is not None:
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session")
@@ -83,5 +109,6 @@ def load_benchmark(name: str) -> ModuleType:
     path = Path(__file__).resolve().parent.parent / "benchmarks" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module      # as an import would (dataclasses look their module up there)
     spec.loader.exec_module(module)
     return module

@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import load_benchmark
 
 import wgraster as wr
-from wgraster import bench
+
+baseline = load_benchmark("baseline")
+scenes = load_benchmark("scenes")
 
 
 def _rp(renderer, scene, camera):
-    rp = bench.RenderPipelineBaseline(renderer.device)
+    rp = baseline.RenderPipelineBaseline(renderer.device)
     rp.load(scene)
     try:
         return rp.render(scene, camera)
@@ -24,8 +27,8 @@ def test_the_baseline_draws_the_shadow_maps_wgraster_draws(renderer):
     depth-only passes and texture lookups give the image wgraster gives to within a few
     pixels along the shadows' edges, and an image that its no-shadow version is not."""
     size = (320, 180)
-    shadowed, plain = bench.shadow_scene(True), bench.shadow_scene(False)
-    camera = bench.framing_camera(shadowed, *size)
+    shadowed, plain = scenes.shadow_scene(True), scenes.shadow_scene(False)
+    camera = scenes.framing_camera(shadowed, *size)
     rp_color, rp_depth = _rp(renderer, shadowed, camera)
     rp_plain, _ = _rp(renderer, plain, camera)
     wg = renderer.render(shadowed, camera, outputs=("color", "depth"))
@@ -54,10 +57,10 @@ def test_open_surfaces_cast_the_same_shadows_in_both(renderer):
     them, shadows the floor in wgraster's image and, the same, in the baseline's."""
     w, h = 320, 180
     camera = wr.Camera.look_at(eye=(0, 5, 6.5), target=(0, -1, 0), width=w, height=h)
-    scene = _with_open_casters(bench.shadow_scene(True))
+    scene = _with_open_casters(scenes.shadow_scene(True))
     rp_color, _ = _rp(renderer, scene, camera)
     wg = renderer.render(scene, camera, outputs=("color", "depth"))
-    alone = renderer.render(bench.shadow_scene(True), camera, outputs=("color",)).color
+    alone = renderer.render(scenes.shadow_scene(True), camera, outputs=("color",)).color
     theirs = (alone[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 20
     assert theirs[:, : w // 2].sum() > 100 and theirs[:, w // 2:].sum() > 100   # both squares'
     differ = np.abs(rp_color[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 2
@@ -65,8 +68,8 @@ def test_open_surfaces_cast_the_same_shadows_in_both(renderer):
 
 
 def test_the_baseline_wants_one_shadow_map_size(renderer):
-    scene = bench.shadow_scene(False)
+    scene = scenes.shadow_scene(False)
     scene.add(wr.DirectionalLight(direction=(0, -1, 0), shadow=wr.Shadow(resolution=512)))
     scene.add(wr.DirectionalLight(direction=(1, -1, 0), shadow=wr.Shadow(resolution=256)))
     with pytest.raises(ValueError, match="one resolution"):
-        bench.RenderPipelineBaseline(renderer.device).load(scene)
+        baseline.RenderPipelineBaseline(renderer.device).load(scene)

@@ -37,7 +37,7 @@ def list_entries(renderer) -> tuple[int, int]:
     """Tile-list entries of the last chunk rendered: counted by bin_count, kept by bin_scatter
     (narrow ones at the front of each tile's list, wide ones at its back)."""
     def total(name: str) -> int:
-        return int(np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers[name]), np.uint32).sum())
+        return int(renderer.read_buffer(name, np.uint32).sum())
 
     return total("tile_count"), total("tile_fill") + total("tile_wide")
 

@@ -9,6 +9,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 import trimesh
+from conftest import load_benchmark
 
 from wgraster.cli import main
 
@@ -180,9 +181,11 @@ def test_bad_arguments(tmp_path, capsys, args, message):
 
 
 def test_bench_runs(capsys):
-    """The benchmark's own smoke run (both renderers agree on coverage); it asserts no time."""
-    assert main(["bench", "--scenes", "ico2", "overdraw", "--sizes", "64x48", "--frames", "1",
-                 "--warmup", "0", "--shadows"]) == 0
+    """The benchmark's own smoke run, benchmarks/bench.py (both renderers agree on coverage);
+    it asserts no time."""
+    bench = load_benchmark("bench")
+    assert bench.main(["--scenes", "ico2", "overdraw", "--sizes", "64x48", "--frames", "1",
+                       "--warmup", "0", "--shadows"]) == 0
     out = capsys.readouterr().out
     assert "| ico2 | 64x48 |" in out and "Cost of shadows" in out
     row = next(line for line in out.splitlines() if line.startswith("| ico2 | 64x48 |"))

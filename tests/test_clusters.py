@@ -28,7 +28,7 @@ def bowl() -> wr.Mesh:
 
 
 def clusters_listed(renderer) -> int:
-    grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["cluster_grid"]), np.uint32)
+    grid = renderer.read_buffer("cluster_grid", np.uint32)
     return int(grid[3])
 
 

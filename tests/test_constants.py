@@ -19,7 +19,7 @@ from wgraster.shaders import SHADER_DIR
 # host tuples of names whose index is a WGSL constant: WRAPS.index("clamp") == WRAP_CLAMP
 ENUMERATIONS = {"WRAPS": "WRAP", "FILTERS": "FILTER", "SHADING_MODES": "SHADING"}
 # WGSL families the host reads or writes by index: each member needs a host copy
-MIRRORED_PREFIXES = ("STATUS_", "DISPATCH_", "GRID_", "WRAP_", "FILTER_", "SHADING_")
+MIRRORED_PREFIXES = ("STATUS_", "FAIL_", "LIGHT_", "DISPATCH_", "GRID_", "WRAP_", "FILTER_", "SHADING_")
 # single constants that have a host copy (so that a rename on one side is noticed)
 MIRRORED_NAMES = ("TILE", "CLUSTER", "BLOCK_W", "BLOCK_H", "NO_CONE", "NO_BOUNDS", "MAX_LIGHTS")
 

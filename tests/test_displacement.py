@@ -21,8 +21,8 @@ def block_height(n: int = 256) -> wr.Texture:
 
 
 def displaced_quad(scale: float = 0.4, **kw) -> wr.Material:
-    return wr.Material(color=(0.8, 0.8, 0.8), ka=0.2, kd=0.8, ks=0, displacement_map=block_height(),
-                       displacement_mode="geometry", displacement_scale=scale, tessellation=64, **kw)
+    return wr.Material(color=(0.8, 0.8, 0.8), ka=0.2, kd=0.8, ks=0,
+                       displacement=wr.Displacement(block_height(), scale=scale, tessellation=64), **kw)
 
 
 def test_silhouette_rises_by_the_displacement(renderer):
@@ -56,8 +56,8 @@ def test_displaced_sphere_is_watertight_and_grows(renderer, level):
     uv = np.c_[np.arctan2(v[:, 2], v[:, 0]) / (2 * np.pi) + 0.5, np.arccos(np.clip(v[:, 1], -1, 1)) / np.pi]
     mesh = wr.Mesh.from_arrays(v, ico.faces, normals=v, uvs=uv)
     scene = wr.Scene()
-    scene.add(mesh, material=wr.Material(displacement_map=wr.Texture(np.ones((4, 4)), srgb=False),
-                                         displacement_mode="geometry", displacement_scale=0.1, tessellation=level))
+    scene.add(mesh, material=wr.Material(displacement=wr.Displacement(wr.Texture(np.ones((4, 4)), srgb=False),
+                                                                      scale=0.1, tessellation=level)))
     cam = wr.Camera.orthographic_look_at(eye=(0, 0, 5), height_extent=3.0, width=240, height=240, near=1, far=10)
     f = renderer.render(scene, cam, outputs=("instance_id", "triangle_id"))
     c = (np.arange(240) + 0.5) / 80 - 1.5
@@ -93,7 +93,7 @@ def test_shadow_follows_the_displaced_shape(renderer):
 
 def test_a_new_displacement_scale_shows_in_the_next_frame(renderer):
     """Displaced vertices are recomputed every frame (tessellate, then transform), even when
-    the meshes and node transforms are the last frame's: a changed displacement_scale
+    the meshes and node transforms are the last frame's: a changed displacement scale
     shows at once, exactly as a fresh renderer draws it."""
     scene = wr.Scene()
     material = displaced_quad(0.4, double_sided=True)
@@ -101,7 +101,7 @@ def test_a_new_displacement_scale_shows_in_the_next_frame(renderer):
     cam = wr.Camera.orthographic_look_at(eye=(0, 0.2, 5), target=(0, 0.2, 0), height_extent=1.0,
                                          width=160, height=80, near=1, far=10)
     tall = renderer.render(scene, cam, outputs=("instance_id", "depth"))
-    material.displacement_scale = 0.1
+    material.displacement.scale = 0.1
     low = renderer.render(scene, cam, outputs=("instance_id", "depth"))
     with wr.Renderer() as fresh:
         want = fresh.render(scene, cam, outputs=("instance_id", "depth"))

@@ -29,18 +29,18 @@ def test_ten_million_triangles_at_1080p(renderer, monkeypatch):
     scene.add(wr.Mesh.from_arrays(pos, faces, normals=np.tile([0.0, 0.0, 1.0], (len(pos), 1))),
               material=wr.Material(double_sided=True))
     plans = []                                # the steps of every frame submitted (retries too)
-    execute = renderer._execute
+    execute = renderer.execute
 
     def recording_execute(steps, *args):
         plans.append(steps)
         return execute(steps, *args)
 
-    monkeypatch.setattr(renderer, "_execute", recording_execute)
+    monkeypatch.setattr(renderer, "execute", recording_execute)
     ids = renderer.render(scene, ndc_camera(W, H), outputs=("triangle_id",)).triangle_id
     # the frame that was kept ran one main-view setup pass per chunk (per phase without 64-bit
     # atomics), each bound to its own chunk uniform
     setups = [s for s in plans[-1] if isinstance(s, Dispatch) and s.name == "setup" and s.label == "setup"]
-    chunk_offsets = sorted({b.offset for s in setups for b in s.groups[0] if b.buffer == "chunk"})
+    chunk_offsets = sorted({s.bound("chunk").offset for s in setups})
     chunks = len(chunk_offsets)
     assert chunk_offsets == [i * CHUNK_STRIDE for i in range(chunks)]
     assert len(setups) == chunks * (1 if renderer.info.vis64 else 2)
@@ -84,7 +84,7 @@ def test_shade_grid_with_two_rows_of_workgroups(renderer):
     scene.background = (0.0, 0.0, 0.0, 0.0)
     scene.add(wr.DirectionalLight(direction=(0, 0, -1)))
     f = renderer.render(scene, ndc_camera(w, h), outputs=("color", "triangle_id"))
-    grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
+    grid = renderer.read_buffer("shade_grid", np.uint32)
     assert grid[3] == w * h // 8 and grid[7] == grid[11] == grid[15] == 0      # all on the pixel list
     assert grid[1] == 2                                     # two rows of workgroups
     assert (f.triangle_id >= 0).all()

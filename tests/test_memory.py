@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from conftest import load_benchmark
 
 import wgraster as wg
-from wgraster.bench import rss_bytes
+
+rss_bytes = load_benchmark("bench").rss_bytes
 
 FRAMES = 500
 RSS_MARGIN = 40 * 2**20  # bytes of RSS growth tolerated after the warm-up frames

@@ -8,20 +8,26 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_wheel_contains_shaders_and_renders(tmp_path):
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp_path), str(ROOT)],
-                   check=True)
+    # no registry at test time: the build backend (setuptools, in the test extra) comes from
+    # this environment, and neither the build nor the install looks for dependencies
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-build-isolation", "--no-deps", "--no-index",
+                    "-w", str(tmp_path), str(ROOT)], check=True)
     wheel = next(tmp_path.glob("wgraster-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     shipped = {n for n in names if n.endswith(".wgsl")}
-    expected = {f"wgraster/wgsl/{p.relative_to(ROOT / 'wgraster' / 'wgsl').as_posix()}" for p in (ROOT / "wgraster" / "wgsl").rglob("*.wgsl")}
+    shaders = ROOT / "wgraster" / "wgsl"
+    expected = {f"wgraster/wgsl/{p.relative_to(shaders).as_posix()}" for p in shaders.rglob("*.wgsl")}
     assert expected and expected <= shipped
     target = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)],
-                   check=True)
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--target", str(target),
+                    str(wheel)], check=True)
     script = (
         "import wgraster, wgraster.shaders as s, sys;"
         f"assert wgraster.__file__.startswith({str(target)!r}), wgraster.__file__;"

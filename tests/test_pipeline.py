@@ -4,8 +4,6 @@ buffers fill, and resources are reused between frames."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 import trimesh
@@ -34,7 +32,7 @@ def test_a_real_vulkan_adapter_is_used(renderer, renderer32):
     assert info.timestamps == ("timestamp-query" in info.features) == ("timestamp-query" in granted)
     # the renderer sizes its buffers by the adapter's whole storage-binding limit
     binding = renderer.device.limits["max-storage-buffer-binding-size"]
-    assert binding == renderer.device.adapter.limits["max-storage-buffer-binding-size"] == renderer.max_binding
+    assert binding == renderer.device.adapter.limits["max-storage-buffer-binding-size"] == renderer.pool.max_binding
     # the forced 32-bit path opens its device without 64-bit atomics
     assert not renderer32.info.vis64 and "shader-int64-atomic-min-max" not in renderer32.device.features
     assert renderer32.info.visibility_path.startswith("two-phase")
@@ -174,13 +172,13 @@ def test_outputs_read_in_place_and_through_staging_are_byte_identical(renderer):
     scene, cam = demo_like_scene()
     a = renderer.render(scene, cam, outputs=ALL)
     with wr.Renderer() as staged:
-        staged.info = dataclasses.replace(staged.info, direct_reads=False)
+        staged.pool.direct_reads = False
         b = staged.render(scene, cam, outputs=ALL)
-        assert not any(buf.usage & wgpu.BufferUsage.MAP_READ for name, buf in staged._buffers.items()
+        assert not any(staged.pool[name].usage & wgpu.BufferUsage.MAP_READ for name in staged.pool
                        if name != "staging")
     if renderer.info.direct_reads:
-        assert renderer._buffers["out_color"].usage & wgpu.BufferUsage.MAP_READ
-        assert "staging" not in renderer._buffers
+        assert renderer.pool["out_color"].usage & wgpu.BufferUsage.MAP_READ
+        assert "staging" not in renderer.pool
     for name in ALL:
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
 
@@ -390,7 +388,7 @@ def test_empty_scene_renders_background(renderer):
 def shade_lists(renderer) -> tuple[int, int, int, int]:
     """Lengths of the pixel list, the coherent list, the pair list and the few list of the
     last frame's background pass."""
-    grid = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers["shade_grid"]), np.uint32)
+    grid = renderer.read_buffer("shade_grid", np.uint32)
     return int(grid[3]), int(grid[7]), int(grid[11]), int(grid[15])
 
 
@@ -530,8 +528,7 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
     big_v = np.array([[-3, -3, 0.5], [3, -3, 0.5], [0, 3, 0.5]])
     big = wr.Mesh.from_arrays(big_v, np.array([[0, 1, 2]]), uvs=(big_v[:, :2] + 3) / 6 * 8)
     relief = wr.Material(color=(0.7, 0.6, 0.5), shading="phong", double_sided=True,
-                         displacement_map=wr.Texture(hmap, srgb=False), displacement_scale=0.3,
-                         relief_shadow_steps=16)
+                         relief=wr.Relief(wr.Texture(hmap, srgb=False), depth=0.3, shadow_steps=16))
 
     spots = [(8 * b + 5, 2 + b % 12) for b in range(8)]     # 2nd column of a 4 x 2 block, rows 2..9
     # more tiny triangles per block: none (pair list), after the spot (few list), and four
@@ -584,7 +581,7 @@ def test_vertices_are_uploaded_in_their_first_use_order(renderer):
     the cache of the passes that gather them), unused ones last: every triangle keeps its
     corners' positions, normals and uvs exactly, and the vertices it stores come in first-use
     order even when the mesh numbers them at random."""
-    from wgraster.renderer import first_use_order
+    from wgraster.encode import first_use_order
     rng = np.random.default_rng(5)
     sphere = trimesh.creation.icosphere(subdivisions=2)
     nv = len(sphere.vertices) + 3                       # three vertices no face uses
@@ -600,7 +597,7 @@ def test_vertices_are_uploaded_in_their_first_use_order(renderer):
     renderer.render(scene, wr.Camera.look_at((0, 0, 4), width=32, height=32))
 
     def stored(name, dtype, width):
-        raw = np.frombuffer(renderer.device.queue.read_buffer(renderer._buffers[name]), dtype)
+        raw = renderer.read_buffer(name, dtype)
         return raw.reshape(-1, width)
 
     f = stored("faces", np.uint32, 3)[:mesh.num_triangles]

@@ -101,8 +101,21 @@ def test_non_finite_lights_and_materials_are_refused(renderer):
         renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
     with pytest.raises(ValueError):
         wr.Material(bump_strength=float("inf"))
-    with pytest.raises(ValueError, match="relief' or 'geometry"):
-        wr.Material(displacement_mode="bogus")
+    height = wr.Texture(np.ones((4, 4)), srgb=False)
+    with pytest.raises(ValueError, match="not both"):
+        wr.Material(relief=wr.Relief(height), displacement=wr.Displacement(height))
+    with pytest.raises(ValueError, match="relief steps"):
+        wr.Relief(height, linear_steps=0)
+    with pytest.raises(ValueError, match="relief depth"):
+        wr.Relief(height, depth=-0.1)
+    with pytest.raises(ValueError, match="tessellation"):
+        wr.Displacement(height, tessellation=0)
+    with pytest.raises(ValueError, match="displacement scale"):
+        wr.Displacement(height, scale=float("nan"))
+    with pytest.raises(TypeError, match="wgraster.Relief"):
+        wr.Material(relief=height)
+    with pytest.raises(TypeError, match="Texture"):
+        wr.Displacement(np.ones((4, 4)))
 
 
 def test_bad_renderer_arguments():
@@ -133,8 +146,7 @@ def test_area_light_and_displacement_inputs_are_checked(renderer):
         wr.AreaLight(shape="disc", size=(1.0, 2.0))
     scene = wr.Scene()
     scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()),
-              material=wr.Material(displacement_map=wr.Texture(np.ones((4, 4)), srgb=False),
-                                   displacement_mode="geometry"))
+              material=wr.Material(displacement=wr.Displacement(wr.Texture(np.ones((4, 4)), srgb=False))))
     with pytest.raises(ValueError, match="uvs"):
         renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
 

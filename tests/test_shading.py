@@ -363,7 +363,7 @@ def test_every_light_count_shades_as_the_model(renderer, count):
     """Counts up to FIXED_LIGHT_COUNTS compile the lighting code for that count (a loop of
     known length), more use the loop over the frame's count: each lights the plane as the
     model says, Phong per pixel (a specular lobe from every light)."""
-    from wgraster.renderer import FIXED_LIGHT_COUNTS, lighting_defines
+    from wgraster.encode import FIXED_LIGHT_COUNTS, lighting_defines
     lights = _lights(count)
     fixed = {d for d in lighting_defines(lights) if d.startswith("LIGHT_COUNT=")}
     assert fixed == ({f"LIGHT_COUNT={count}"} if count <= FIXED_LIGHT_COUNTS else set())
@@ -382,7 +382,7 @@ def test_every_light_count_shades_as_the_model(renderer, count):
 def test_fixed_light_counts_give_the_loops_bytes(renderer, monkeypatch, shading):
     """A frame compiled for its light count and the same frame through the loop (the fixed
     counts switched off) give the same bytes, in shade and in Gouraud's light_vertices."""
-    import wgraster.renderer as renderer_module
+    import wgraster.encode as encode_module
     v, f = an.icosphere(3)
     scene = wr.Scene()
     scene.add(wr.Mesh.from_arrays(v, f, normals=v),
@@ -391,7 +391,7 @@ def test_fixed_light_counts_give_the_loops_bytes(renderer, monkeypatch, shading)
         scene.add(light)
     cam = wr.Camera.look_at((0.4, 0.5, 3.0), (0, 0, 0), fov_y=45.0, width=96, height=80)
     fixed = renderer.render(scene, cam, outputs=("color", "color_linear"))
-    monkeypatch.setattr(renderer_module, "FIXED_LIGHT_COUNTS", -1)
+    monkeypatch.setattr(encode_module, "FIXED_LIGHT_COUNTS", -1)
     looped = renderer.render(scene, cam, outputs=("color", "color_linear"))
     assert np.ptp(fixed.color[..., :3]) > 100
     np.testing.assert_array_equal(fixed.color, looped.color)

@@ -8,7 +8,7 @@ against float64 references written from the documented conventions, not from the
   |duv/dy * size|)), uv derivatives between neighbouring pixel centres.
 * ``wgsl/shared/surface.wgsl``: Blinn's bump normal of P + B n; tangent-space normal maps
   (x along P_u, y along P_v, z along n); relief mapping of the height field whose depth below
-  the base surface is (1 - red) * displacement_scale (red bilinear on level 0), and
+  the base surface is (1 - red) * Relief.depth (red bilinear on level 0), and
   self-shadowing of relief hits.
 
 Every per-pixel reference starts from the exact (float64) ray through the pixel centre and its
@@ -435,7 +435,7 @@ def relief_reference(cam: wr.Camera, hmap: np.ndarray, cls_map: np.ndarray, dept
 @pytest.mark.parametrize("layout", list(UV_LAYOUTS))
 def test_relief_parallax_of_raised_square(renderer, layout):
     """Height map 128^2: a raised square (h = 1, texels 48..79 both ways, i.e. |x|, |y| <
-    0.25) on a floor h = 0, displacement_scale D = 0.3, seen from -y at ~54 degrees from the
+    0.25) on a floor h = 0, relief depth D = 0.3, seen from -y at ~54 degrees from the
     normal; colours from a map at twice the resolution: floor / wall (the one-texel ramps of
     the bilinear height field) / top. uv layouts: aligned, rotated + mirrored, sheared (the
     square then is a rotated square / parallelogram in the world, repeating at the corners).
@@ -458,8 +458,7 @@ def test_relief_parallax_of_raised_square(renderer, layout):
     cls_map, colour = colour_classes(hmap, [FLOOR_RGB, WALL_RGB, TOP_RGB])
     cam = relief_camera()
     uv_map = UV_LAYOUTS[layout]
-    mat = unlit(wr.Texture(colour, filter="nearest"), displacement_map=wr.Texture(hmap, srgb=False),
-                displacement_scale=depth)
+    mat = unlit(wr.Texture(colour, filter="nearest"), relief=wr.Relief(wr.Texture(hmap, srgb=False), depth=depth))
     frame = render(renderer, quad(uv_map), mat, cam, outputs=("color", "depth", "normal"))
     inside, uv0, duv, s, uv, cls = relief_reference(cam, hmap, cls_map, depth, uv_map)
     # relief changes what is shaded, not the visible surface: depth is the base plane's
@@ -518,7 +517,7 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
     midpoint sample uv0 + L / 2 of binary search alone lies beyond it for pixels whose analytic
     hit is on the ridge at depth s in [0.05, 0.33]. On those pixels (>= 150 of them) the
     default linear (24) + binary (8) search shows the ridge colour on >= 99 %, and binary search
-    alone (relief_linear_steps=1) shows the floor colour on >= 99 %."""
+    alone (linear_steps=1) shows the floor colour on >= 99 %."""
     n, depth = 128, 0.6
     hmap = np.zeros((n, n), np.float32)
     hmap[60:66, :] = 1.0
@@ -532,8 +531,8 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
     assert sel.sum() >= 150, sel.sum()
     got = {}
     for linear in (24, 1):
-        mat = unlit(wr.Texture(colour, filter="nearest"), displacement_map=wr.Texture(hmap, srgb=False),
-                    displacement_scale=depth, relief_linear_steps=linear, relief_binary_steps=8)
+        mat = unlit(wr.Texture(colour, filter="nearest"),
+                    relief=wr.Relief(wr.Texture(hmap, srgb=False), depth=depth, linear_steps=linear, binary_steps=8))
         got[linear] = render(renderer, quad(), mat, cam).color[..., :3]
     ridge = np.all(got[24] == TOP_RGB, axis=-1)[sel].mean()
     floor = np.all(got[1] == FLOOR_RGB, axis=-1)[sel].mean()
@@ -545,7 +544,7 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
 def test_relief_self_shadowing(renderer, layout):
     """A raised block (h = 1, |texel cols 38..69, rows 44..83|) on a floor, D = 0.2, lit by a
     directional light 20 degrees above the horizon from -x (shadow length D / tan 20 = 0.55)
-    plus ambient; colour_linear with relief_shadow_steps = 16 against 0. Analytic shadow of a
+    plus ambient; colour_linear with Relief.shadow_steps = 16 against 0. Analytic shadow of a
     floor hit: the segment from the hit towards the light up to the base surface passes under
     the height field somewhere. Pixels (8-neighbourhood stable) whose segment is blocked over
     >= 0.2 of its normalized rise (within the first 0.85, so 16 samples must catch it) and
@@ -563,8 +562,8 @@ def test_relief_self_shadowing(renderer, layout):
     uv_map = UV_LAYOUTS[layout]
     out = {}
     for steps in (16, 0):
-        mat = wr.Material(color=(c, c, c), ka=ka, kd=kd, ks=0.0, displacement_map=wr.Texture(hmap, srgb=False),
-                          displacement_scale=depth, relief_shadow_steps=steps)
+        mat = wr.Material(color=(c, c, c), ka=ka, kd=kd, ks=0.0,
+                          relief=wr.Relief(wr.Texture(hmap, srgb=False), depth=depth, shadow_steps=steps))
         out[steps] = render(renderer, quad(uv_map), mat, cam, lights=lights,
                             outputs=("color_linear",)).color_linear[..., :3]
 

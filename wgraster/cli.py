@@ -1,4 +1,4 @@
-"""Command line: ``wgraster render``, ``wgraster info``, ``wgraster bench``."""
+"""Command line: ``wgraster render``, ``wgraster info``."""
 
 from __future__ import annotations
 
@@ -15,9 +15,11 @@ from .scene import (
     AmbientLight,
     AreaLight,
     DirectionalLight,
+    Displacement,
     Material,
     Mesh,
     PointLight,
+    Relief,
     Scene,
     Shadow,
     SpotLight,
@@ -50,7 +52,7 @@ def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``WIDTHxHEIGHT`` (an argparse type; ``wgraster bench`` uses it too)."""
+    """``WIDTHxHEIGHT`` (an argparse type)."""
     try:
         w, h = (int(t) for t in text.lower().split("x"))
     except ValueError:
@@ -138,8 +140,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print per-pass timings of a second, warm frame (that recomputes the "
                         "world-space vertices, which frames of an unchanged scene skip)")
     sub.add_parser("info", help="show the Vulkan adapter and the visibility-buffer path")
-    # `wgraster bench ...` goes to bench.main before this parser (listed here for --help)
-    sub.add_parser("bench", help="benchmark against lavapipe's own raster pipeline")
     return p
 
 
@@ -173,16 +173,15 @@ def _mesh_scene(args) -> tuple[Scene, Camera]:
     scene = Scene(background=args.background or (0, 0, 0, 0))
     maps = {"texture": Texture(args.texture) if args.texture else None,
             "bump_map": Texture(args.bump, srgb=False) if args.bump else None,
-            "normal_map": Texture(args.normal_map, srgb=False) if args.normal_map else None,
-            "displacement_map": Texture(args.relief or args.displace, srgb=False)
-            if (args.relief or args.displace) else None}
-    if any(maps.values()) and mesh.uvs is None:
+            "normal_map": Texture(args.normal_map, srgb=False) if args.normal_map else None}
+    height = Texture(args.relief or args.displace, srgb=False) if (args.relief or args.displace) else None
+    if (any(maps.values()) or height is not None) and mesh.uvs is None:
         raise ValueError(f"{args.mesh} has no texture coordinates, so maps cannot be applied")
-    scene.add(mesh, material=Material(color=args.color, shading=args.shading or "phong",
-                                      bump_strength=args.bump_strength,
-                                      displacement_scale=args.displace_scale if args.displace else args.relief_scale,
-                                      displacement_mode="geometry" if args.displace else "relief",
-                                      tessellation=args.tessellation, **maps))
+    scene.add(mesh, material=Material(
+        color=args.color, shading=args.shading or "phong", bump_strength=args.bump_strength,
+        relief=Relief(height, depth=args.relief_scale) if args.relief else None,
+        displacement=Displacement(height, scale=args.displace_scale, tessellation=args.tessellation)
+        if args.displace else None, **maps))
     centre, radius = scene.bounding_sphere()
     w, h = args.size or (640, 480)
     cam = Camera.framing(centre, radius, w, h, fov_y=args.fov, direction=(0.35, 0.35, 1.0),
@@ -258,10 +257,6 @@ def cmd_info() -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
-        if argv[:1] == ["bench"]:
-            from .bench import main as bench_main
-
-            return bench_main(argv[1:])
         args = build_parser().parse_args(argv)
         if args.command == "render":
             return cmd_render(args)

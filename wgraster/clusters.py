@@ -11,13 +11,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .layouts import CLUSTER, CLUSTER_BYTES, NO_BOUNDS, NO_CONE
+
 if TYPE_CHECKING:
     from .camera import Camera
 
-CLUSTER = 64            # triangles per cluster (setup's workgroup; CLUSTER in cull_clusters.wgsl)
-CLUSTER_WORDS = 8       # struct Cluster: sphere (centre, radius), cone (axis, cos of half-angle)
-NO_CONE = -2.0          # cone cosine of a cluster without a useful cone (its sphere holds)
-NO_BOUNDS = -3.0        # ... of a cluster without bounds (spans two nodes, or a tessellated one)
+CLUSTER_WORDS = CLUSTER_BYTES // 4   # struct Cluster: sphere (centre, radius), cone (axis, cos of half-angle)
 MIN_CONE_COS = 0.05     # wider cones (half-angle above ~87 degrees) are not worth testing
 
 

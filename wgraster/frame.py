@@ -24,6 +24,19 @@ CONVENTIONS = {
 }
 
 
+# output -> (buffer shade writes it into, dtype, channels per pixel in that buffer, the
+# output's channel or None for all of them)
+OUTPUT_BUFFERS = {
+    "color": ("out_color", np.uint8, 4, None),
+    "color_linear": ("out_linear", np.float32, 4, None),
+    "depth": ("out_depth", np.float32, 1, None),
+    "normal": ("out_normal", np.float32, 3, None),
+    "triangle_id": ("out_ids", np.int32, 2, 0),
+    "instance_id": ("out_ids", np.int32, 2, 1),
+}
+OUTPUTS = tuple(OUTPUT_BUFFERS)
+
+
 @dataclass
 class Frame:
     """Outputs of ``Renderer.render``. Outputs not requested are ``None``."""
@@ -37,6 +50,20 @@ class Frame:
     instance_id: np.ndarray | None = None
     timings: dict[str, float] = field(default_factory=dict)  # pass name -> milliseconds
     meta: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_buffers(cls, camera: Camera, outputs: tuple[str, ...], data: dict[str, np.ndarray],
+                     timings: dict[str, float], meta: dict) -> Frame:
+        """The frame of ``outputs`` read back as the bytes of their buffers (``data``: this
+        frame's own copies, so most outputs are views of them)."""
+        h, w = camera.height, camera.width
+        frame = cls(camera=camera, timings=timings, meta=meta)
+        for name in outputs:
+            buffer, dtype, channels, channel = OUTPUT_BUFFERS[name]
+            a = np.frombuffer(data[buffer], dtype)[: h * w * channels]
+            a = a.reshape((h, w, channels) if channels > 1 else (h, w))
+            setattr(frame, name, a if channel is None else a[..., channel].copy())
+        return frame
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the colour image (PNG, or any format imageio knows by the suffix)."""

@@ -1,11 +1,40 @@
-"""Host-side images of the WGSL structs in ``wgsl/shared/types.wgsl`` (byte for byte)."""
+"""Host-side images of the WGSL structs: each pack_* fills records of a structured dtype of
+``layouts`` (one per struct of ``shared/types.wgsl``) by field name and returns their bytes
+as uint32 words."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import layouts
 from .camera import Camera
 from .clusters import cone_culling_applies
+from .layouts import (
+    CHUNK_STRIDE,
+    CLIP_ENTRY_BYTES,
+    COHERENT_BLOCK_BYTES,
+    FEW_BLOCK_BYTES,
+    FRAME_BYTES,
+    FRAME_RAYS_OFFSET,
+    LIGHT_AREA,
+    LIGHT_DIRECTIONAL,
+    LIGHT_POINT,
+    LIGHT_SPOT,
+    MAX_LIGHTS,
+    RECORD_BYTES,
+    STATUS_CLIP,
+    STATUS_CLIP_MAX,
+    STATUS_FLAGS,
+    STATUS_LIST_MAX,
+    STATUS_NONFINITE,
+    STATUS_RECORDS,
+    STATUS_RECORDS_MAX,
+    STATUS_TILES,
+    STATUS_WORDS,
+    TILE,
+    VIEW_RAYS_BYTES,
+    columns,
+)
 from .scene import (
     SHADING_MODES,
     AmbientLight,
@@ -14,35 +43,40 @@ from .scene import (
     Light,
     Material,
     PointLight,
+    Relief,
     SpotLight,
     direct_lights,
 )
 from .shadows import ShadowView
 
-FRAME_BYTES = 512      # one frame: struct Frame (240 bytes), then at FRAME_RAYS_OFFSET struct ViewRays
-FRAME_RAYS_OFFSET = 256
-VIEW_RAYS_BYTES = 96
-CHUNK_STRIDE = 256     # one struct Chunk per 256 bytes (uniform offset alignment)
-INSTANCE_WORDS = 40
-MATERIAL_WORDS = 32
-TEXTURE_WORDS = 8
-LIGHT_WORDS = 32
-MAX_LIGHTS = 256       # non-ambient lights of a scene (the uniform array in types.wgsl)
-SHADOW_VIEW_WORDS = 24
-RECORD_BYTES = 64      # struct RasterTri
-CLIP_ENTRY_BYTES = 64  # struct ClipEntry
-COHERENT_BLOCK_BYTES = 16   # struct CoherentBlock (shared/outputs.wgsl)
-FEW_BLOCK_BYTES = 32        # struct FewBlock (shared/outputs.wgsl)
-STATUS_WORDS = 8
-STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
-STATUS_TILES, STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 4, 5, 6, 7
-TILE = 16              # must match TILE in types.wgsl
+# the layouts' constants that other modules import from here
+__all__ = [
+    "CHUNK_STRIDE", "CLIP_ENTRY_BYTES", "COHERENT_BLOCK_BYTES", "FEW_BLOCK_BYTES", "FRAME_BYTES",
+    "FRAME_RAYS_OFFSET", "GUARD_PX", "MAX_LIGHTS", "RECORD_BYTES", "STATUS_CLIP", "STATUS_CLIP_MAX",
+    "STATUS_FLAGS", "STATUS_LIST_MAX", "STATUS_NONFINITE", "STATUS_RECORDS", "STATUS_RECORDS_MAX",
+    "STATUS_TILES", "STATUS_WORDS", "TILE", "VIEW_PLANES_BYTES", "VIEW_PLANES_STRIDE", "VIEW_RAYS_BYTES",
+    "mat_cols", "pack_chunks", "pack_frame", "pack_instances", "pack_lights", "pack_materials",
+    "pack_rgba8", "pack_shadow_views", "pack_textures", "pack_view_planes", "view_rays",
+]
+
 GUARD_PX = 16384.0     # guard band half-extent in pixels around the image centre
+VIEW_PLANES_STRIDE = 256   # bytes per view in view_planes (a storage-binding offset step)
+VIEW_PLANES_BYTES = 112    # what cull_clusters binds of one view: array<vec4f, 7>
+
+
+def _words(records: np.ndarray) -> np.ndarray:
+    """Records of a layouts dtype as their uint32 words (a view)."""
+    return records.view(np.uint32)
+
+
+def _records(n: int, dtype: np.dtype) -> np.ndarray:
+    """n zeroed records (at least one: a binding is never empty)."""
+    return np.zeros(max(n, 1), dtype)
 
 
 def mat_cols(m: np.ndarray) -> np.ndarray:
     """A 4x4 matrix as 16 float32 in WGSL's column-major order."""
-    return np.asarray(m, dtype=np.float32).T.ravel()
+    return columns(m).ravel()
 
 
 def pack_rgba8(rgba) -> int:
@@ -53,38 +87,36 @@ def pack_rgba8(rgba) -> int:
 def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
                record_capacity: int, list_capacity: int, num_vertices: int, clip_capacity: int = 0) -> np.ndarray:
     """struct Frame, and struct ViewRays at FRAME_RAYS_OFFSET, as FRAME_BYTES / 4 uint32 words."""
-    w = np.zeros(FRAME_BYTES // 4, dtype=np.uint32)
-    f = w.view(np.float32)
-    f[0:16] = mat_cols(camera.projection_matrix @ camera.view_matrix)
-    f[16:32] = mat_cols(camera.view_matrix)
-    f[32:35] = camera.eye
-    f[35] = 0.0 if camera.orthographic else 1.0
-    f[36:39] = camera.forward
+    buf = np.zeros(1, layouts.FrameBuffer)
+    f, rays = buf["frame"], buf["rays"]
+    f["view_proj"] = columns(camera.projection_matrix @ camera.view_matrix)
+    f["view"] = columns(camera.view_matrix)
+    f["eye"][:, :3] = camera.eye
+    f["eye"][:, 3] = 0.0 if camera.orthographic else 1.0
+    f["forward"][:, :3] = camera.forward
     ambient = np.zeros(3)
     for light in lights:
         if isinstance(light, AmbientLight):
             ambient += np.asarray(light.color, dtype=np.float64) * light.intensity
-    f[40:43] = ambient
-    f[44] = 2.0 * GUARD_PX / camera.width
-    f[45] = 2.0 * GUARD_PX / camera.height
+    f["ambient"][:, :3] = ambient
+    f["guard"][:, :2] = 2.0 * GUARD_PX / camera.width, 2.0 * GUARD_PX / camera.height
     tiles_x = -(-camera.width // TILE)
     tiles_y = -(-camera.height // TILE)
-    w[48:52] = (camera.width, camera.height, tiles_x, tiles_y)
-    w[52] = len(direct_lights(lights))
-    w[53] = small_dim
-    w[54] = record_capacity
-    w[55] = list_capacity
-    w[56] = pack_rgba8(background)
-    w[57] = tiles_x * tiles_y
-    w[58] = num_vertices
-    w[59] = clip_capacity
-    if not np.all(np.isfinite(f[:48])):
+    f["size"] = camera.width, camera.height
+    f["tiles"] = tiles_x, tiles_y
+    f["num_lights"] = len(direct_lights(lights))
+    f["small_dim"] = small_dim
+    f["record_capacity"] = record_capacity
+    f["list_capacity"] = list_capacity
+    f["background"] = pack_rgba8(background)
+    f["num_tiles"] = tiles_x * tiles_y
+    f["num_vertices"] = num_vertices
+    f["clip_capacity"] = clip_capacity
+    if not all(np.all(np.isfinite(f[k])) for k in ("view_proj", "view", "eye", "forward", "ambient", "guard")):
         raise ValueError("camera or ambient light values must be finite")
-    o, o_dx, o_dy, d, d_dx, d_dy = view_rays(camera)
-    r = FRAME_RAYS_OFFSET // 4
-    for k, v in enumerate((o, o_dx, o_dy, d, d_dx, d_dy)):
-        f[r + 4 * k: r + 4 * k + 3] = v
-    return w
+    for name, v in zip(layouts.ViewRays.names, view_rays(camera), strict=True):
+        rays[name][:, :3] = v
+    return _words(buf)
 
 
 def view_rays(camera: Camera) -> tuple[np.ndarray, ...]:
@@ -113,10 +145,6 @@ def view_rays(camera: Camera) -> tuple[np.ndarray, ...]:
     return o[:, 0], o[:, 1], o[:, 2], centre[:3], zero, zero
 
 
-VIEW_PLANES_STRIDE = 256   # bytes per view in view_planes (a storage-binding offset step)
-VIEW_PLANES_BYTES = 112    # what cull_clusters binds of one view: array<vec4f, 7>
-
-
 def pack_view_planes(camera: Camera) -> np.ndarray:
     """What cull_clusters needs of a view, in VIEW_PLANES_STRIDE bytes: the six planes of
     its view volume in world space, (a, b, c, d) with a x + b y + c z + d >= 0 inside
@@ -131,71 +159,81 @@ def pack_view_planes(camera: Camera) -> np.ndarray:
 
 
 def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:
-    """One struct Chunk (start, count) per 256 bytes."""
-    w = np.zeros((max(len(chunks), 1), CHUNK_STRIDE // 4), dtype=np.uint32)
+    """One struct Chunk (start, count) per CHUNK_STRIDE bytes."""
+    slots = _records(len(chunks), layouts.ChunkSlot)
+    rec = slots["chunk"]
     for i, (start, count) in enumerate(chunks):
-        w[i, 0:2] = start, count
-    return w.ravel()
+        rec["start"][i], rec["count"][i] = start, count
+    return _words(slots)
 
 
 def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offsets: list[int],
                    node_index: list[int], cells: list[int], cone_scale: list[float] | None = None) -> np.ndarray:
     """struct Instance per node. ``cone_scale[i]``: the uniform scale of node i's transform
     when its clusters may be culled by their normal cones, else 0 (the default for all)."""
-    w = np.zeros((max(len(models), 1), INSTANCE_WORDS), dtype=np.uint32)
-    f = w.view(np.float32)
+    rec = _records(len(models), layouts.Instance)
     for i, m in enumerate(models):
         with np.errstate(over="ignore"):
-            f[i, 0:16] = mat_cols(m)
-            f[i, 16:32] = mat_cols(np.linalg.inv(m).T)
-        if not np.all(np.isfinite(f[i, :32])):
+            rec["model"][i] = columns(m)
+            rec["normal_matrix"][i] = columns(np.linalg.inv(m).T)
+        if not (np.all(np.isfinite(rec["model"][i])) and np.all(np.isfinite(rec["normal_matrix"][i]))):
             raise ValueError(f"node transform {i} overflows float32 (NaN/inf after conversion)")
-        w[i, 32:37] = material_index[i], tri_offsets[i], node_index[i], np.linalg.det(m[:3, :3]) < 0, cells[i]
-        f[i, 37] = cone_scale[i] if cone_scale is not None else 0.0
-    return w.ravel()
+        rec["material"][i] = material_index[i]
+        rec["tri_offset"][i] = tri_offsets[i]
+        rec["node"][i] = node_index[i]
+        rec["mirrored"][i] = np.linalg.det(m[:3, :3]) < 0
+        rec["cells"][i] = cells[i]
+        rec["cone_scale"][i] = cone_scale[i] if cone_scale is not None else 0.0
+    return _words(rec)
 
 
 def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> np.ndarray:
-    """struct Material per material; ``texture_index`` maps id(Texture) to its slot."""
-    w = np.zeros((max(len(materials), 1), MATERIAL_WORDS), dtype=np.uint32)
-    f = w.view(np.float32)
-    i32 = w.view(np.int32)
+    """struct Material per material; ``texture_index`` maps id(Texture) to its slot. The
+    relief fields of a material without relief hold Relief's defaults, and detail.y (relief
+    depth or displacement scale) its displacement's scale."""
+    rec = _records(len(materials), layouts.Material)
+    lit = rec["lit"]
 
     def slot(t) -> int:
         return -1 if t is None else texture_index[id(t)]
 
     for i, m in enumerate(materials):
-        f[i, 0:3] = m.color
-        f[i, 4:7] = m.specular
-        f[i, 8:11] = m.emission
-        f[i, 12:16] = m.ka, m.kd, m.ks, m.shininess
-        w[i, 16] = SHADING_MODES.index(m.shading)
-        w[i, 17] = 0 if m.double_sided else 1
-        w[i, 18] = 1 if m.double_sided else 0
-        i32[i, 20:24] = [slot(t) for t in m.maps[:4]]
-        displaced = slot(m.displacement_map)
-        i32[i, 24] = displaced if m.displacement_mode == "relief" else -1
-        i32[i, 19] = displaced if m.displacement_mode == "geometry" else -1
-        w[i, 25:28] = m.relief_linear_steps, m.relief_binary_steps, 1 if m.relief_shadow_steps else 0
-        f[i, 28:31] = m.bump_strength, m.displacement_scale, m.relief_shadow_steps
-    return w.ravel()
+        if m.relief is not None and m.displacement is not None:
+            raise ValueError(f"material {i} has both relief and displacement; it takes one of them")
+        lit["color"][i, :3] = m.color
+        lit["specular"][i, :3] = m.specular
+        lit["emission"][i, :3] = m.emission
+        lit["ka"][i], lit["kd"][i], lit["ks"][i], lit["shininess"][i] = m.ka, m.kd, m.ks, m.shininess
+        rec["shading"][i] = SHADING_MODES.index(m.shading)
+        rec["cull_back"][i] = 0 if m.double_sided else 1
+        rec["double_sided"][i] = 1 if m.double_sided else 0
+        rec["maps"][i] = [slot(t) for t in m.maps[:4]]
+        relief = m.relief if m.relief is not None else Relief   # the class: its defaults
+        rec["relief_map"][i] = slot(m.relief.map) if m.relief is not None else -1
+        rec["displace_map"][i] = slot(m.displacement.map) if m.displacement is not None else -1
+        rec["relief_linear"][i] = relief.linear_steps
+        rec["relief_binary"][i] = relief.binary_steps
+        rec["relief_shadow"][i] = 1 if relief.shadow_steps else 0
+        depth = m.displacement.scale if m.displacement is not None else relief.depth
+        rec["detail"][i, :3] = m.bump_strength, depth, relief.shadow_steps
+    return _words(rec)
 
 
 def pack_textures(textures: list) -> tuple[np.ndarray, np.ndarray]:
     """struct TextureInfo per texture and all their texels (level 0 first, then the mips)."""
     from .texture import FILTERS, WRAPS
 
-    info = np.zeros((max(len(textures), 1), TEXTURE_WORDS), dtype=np.uint32)
+    info = _records(len(textures), layouts.TextureInfo)
     chunks = [np.zeros((1, 4), np.float32)]
     offset = 1
     for i, t in enumerate(textures):
-        width, height = t.size
-        info[i, 0] = offset
-        info[i, 2:7] = width, height, WRAPS.index(t.wrap), FILTERS.index(t.filter), len(t.levels)
+        info["offset"][i] = offset
+        info["size"][i] = t.size
+        info["mode"][i, :3] = WRAPS.index(t.wrap), FILTERS.index(t.filter), len(t.levels)
         for level in t.levels:
             chunks.append(level.reshape(-1, 4))
             offset += len(chunks[-1])
-    return info.ravel(), np.concatenate(chunks)
+    return _words(info), np.concatenate(chunks)
 
 
 def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:
@@ -204,47 +242,44 @@ def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:
     direct = direct_lights(lights)
     if len(direct) > MAX_LIGHTS:
         raise ValueError(f"the scene has {len(direct)} lights besides ambient ones; at most {MAX_LIGHTS} are supported")
-    w = np.zeros((MAX_LIGHTS, LIGHT_WORDS), dtype=np.uint32)
-    f = w.view(np.float32)
+    rec = np.zeros(MAX_LIGHTS, layouts.Light)
     for i, light in enumerate(direct):
-        f[i, 0:3] = np.asarray(light.color, dtype=np.float64) * light.intensity
+        rec["color"][i, :3] = np.asarray(light.color, dtype=np.float64) * light.intensity
         mine = [k for k, v in enumerate(views) if v.light == i]
         if mine:
-            w[i, 20:23] = mine[0], len(mine), light.shadow.pcf
-            f[i, 24:26] = light.shadow.normal_offset, light.shadow.light_offset
+            rec["shadow"][i, :3] = mine[0], len(mine), light.shadow.pcf
+            rec["shadow_bias"][i, :2] = light.shadow.normal_offset, light.shadow.light_offset
         if isinstance(light, DirectionalLight):
-            f[i, 8:11] = light.direction
-            w[i, 28] = 0
+            rec["direction"][i, :3] = light.direction
+            rec["kind"][i] = LIGHT_DIRECTIONAL
             continue
-        f[i, 4:7] = light.position
+        rec["position"][i, :3] = light.position
         if isinstance(light, AreaLight):
-            f[i, 8:11] = light.direction
+            rec["direction"][i, :3] = light.direction
             half = np.asarray(light.size) / 2 if light.shape == "rect" else (light.size / 2,) * 2
-            f[i, 12:16] = half[0], half[1], 0.0 if light.shape == "rect" else 1.0, light.samples
-            f[i, 16:19] = light.tangent
-            f[i, 19] = light.area
-            w[i, 28] = 3
+            rec["params"][i] = half[0], half[1], 0.0 if light.shape == "rect" else 1.0, light.samples
+            rec["axis"][i, :3] = light.tangent
+            rec["axis"][i, 3] = light.area
+            rec["kind"][i] = LIGHT_AREA
             continue
-        f[i, 15] = 1.0 if light.falloff else 0.0
+        rec["params"][i, 3] = 1.0 if light.falloff else 0.0
         if isinstance(light, PointLight):
-            w[i, 28] = 1
+            rec["kind"][i] = LIGHT_POINT
         elif isinstance(light, SpotLight):
-            f[i, 8:11] = light.direction
-            f[i, 12] = np.cos(np.radians(light.inner_angle))
-            f[i, 13] = np.cos(np.radians(light.outer_angle))
-            f[i, 14] = light.exponent
-            w[i, 28] = 2
-    if not np.all(np.isfinite(f[:, :20])):
+            rec["direction"][i, :3] = light.direction
+            rec["params"][i, :3] = (np.cos(np.radians(light.inner_angle)), np.cos(np.radians(light.outer_angle)),
+                                    light.exponent)
+            rec["kind"][i] = LIGHT_SPOT
+    if not all(np.all(np.isfinite(rec[k])) for k in ("color", "position", "direction", "params", "axis")):
         raise ValueError("light parameters must be finite")
-    return w.ravel()
+    return _words(rec)
 
 
 def pack_shadow_views(views: list[ShadowView], offsets: list[int]) -> np.ndarray:
     """struct ShadowView per map; ``offsets`` are each map's first texel in shadow_maps."""
-    w = np.zeros((max(len(views), 1), SHADOW_VIEW_WORDS), dtype=np.uint32)
-    f = w.view(np.float32)
+    rec = _records(len(views), layouts.ShadowView)
     for i, (v, off) in enumerate(zip(views, offsets, strict=True)):
-        f[i, 0:16] = mat_cols(v.camera.projection_matrix @ v.camera.view_matrix)
-        f[i, 16:20] = v.texel, 0.0 if v.camera.orthographic else 1.0, v.camera.near, v.camera.far
-        w[i, 20:22] = off, v.camera.width
-    return w.ravel()
+        rec["view_proj"][i] = columns(v.camera.projection_matrix @ v.camera.view_matrix)
+        rec["texel"][i] = v.texel, 0.0 if v.camera.orthographic else 1.0, v.camera.near, v.camera.far
+        rec["map"][i, :2] = off, v.camera.width
+    return _words(rec)

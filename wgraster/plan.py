@@ -22,7 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .clusters import CLUSTER
+from .config import BLOCK_W, FrameConfig, linear_grid
+from .layouts import CLUSTER
 from .packing import (
     CHUNK_STRIDE,
     FRAME_BYTES,
@@ -33,22 +34,23 @@ from .packing import (
     VIEW_PLANES_STRIDE,
     VIEW_RAYS_BYTES,
 )
+from .shaders import pass_bindings
 
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
-
-WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transform, cull_clusters,
-                        # clip, bin_count, bin_scatter, light_vertices, background)
-BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/outputs.wgsl)
+DISPATCH_BYTES = 48
 # shade's four grids and list lengths in the shade_grid buffer (outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
-MAX_GROUPS = 65535
 SHADOW_LABEL = "shadow "    # prefix of the shadow views' pass names in Frame.timings
+
+
+class PlanError(ValueError):
+    """A dispatch's bindings do not match the buffers its shader declares."""
 
 
 @dataclass(frozen=True)
 class Bind:
-    """A buffer (or a byte range of it) bound at one binding slot."""
+    """A buffer (or a byte range of it) bound to one of a pass's declared variables."""
 
     buffer: str
     offset: int = 0
@@ -77,12 +79,14 @@ class Copy:
 
 @dataclass(frozen=True)
 class Dispatch:
-    """One compute pass: shader ``name`` with ``defines``, bind groups, and a grid that is
-    either fixed or read from ``indirect`` (buffer name, byte offset)."""
+    """One compute pass: shader ``name`` with ``defines``, the buffer bound to each variable
+    the shader declares (``binds``: (WGSL name, Bind) pairs, sorted by name), and a grid that
+    is either fixed or read from ``indirect`` (buffer name, byte offset). Build it with
+    ``dispatch``, which checks the names against the shader."""
 
     name: str
     defines: frozenset[str]
-    groups: tuple[tuple[Bind, ...], ...]
+    binds: tuple[tuple[str, Bind], ...]
     grid: tuple[int, int, int] = (0, 0, 0)
     indirect: tuple[str, int] | None = None
     label: str = ""         # name in frame.timings; the shader name when empty
@@ -91,29 +95,38 @@ class Dispatch:
     def timing_name(self) -> str:
         return self.label or self.name
 
+    def bound(self, variable: str) -> Bind:
+        """The buffer bound to the shader's variable ``variable``."""
+        return dict(self.binds)[variable]
+
 
 Step = Clear | Copy | Dispatch
 
 
-def linear_grid(n: int) -> tuple[int, int, int]:
-    """Workgroups of WG_LINEAR for n invocations, folded into rows of at most 65,535."""
-    groups = -(-n // WG_LINEAR)
-    if groups <= MAX_GROUPS:
-        return (groups, 1, 1)
-    return (MAX_GROUPS, -(-groups // MAX_GROUPS), 1)
+def dispatch(name: str, defines: frozenset[str], binds: dict[str, Bind | str], *,
+             grid: tuple[int, int, int] = (0, 0, 0), indirect: tuple[str, int] | None = None,
+             label: str = "") -> Dispatch:
+    """A Dispatch of pass ``name`` binding each of its declared variables (WGSL names) to a
+    buffer (a name stands for the whole buffer). Raises PlanError when a declared variable is
+    left unbound or a name is not declared by the pass under these defines."""
+    full = {k: Bind(v) if isinstance(v, str) else v for k, v in binds.items()}
+    declared = pass_bindings(name, defines)
+    missing, extra = sorted(declared.keys() - full.keys()), sorted(full.keys() - declared.keys())
+    if missing or extra:
+        raise PlanError(f"pass {name} (defines {sorted(defines)}): "
+                        + "; ".join(([f"unbound {missing}"] if missing else [])
+                                    + ([f"not declared {extra}"] if extra else [])))
+    return Dispatch(name, defines, tuple(sorted(full.items())), grid, indirect, label)
+
+
+def same(*names: str) -> dict[str, str]:
+    """Bindings of variables to the buffers of the same name."""
+    return {n: n for n in names}
 
 
 # shade's optional outputs: buffer -> define that makes shade write it
 SHADE_OUTPUTS = {"out_linear": "OUT_LINEAR", "out_depth": "OUT_DEPTH", "out_normal": "OUT_NORMAL",
                  "out_ids": "OUT_IDS"}
-
-
-@dataclass(frozen=True)
-class ShadowMap:
-    """Where shadow view k of the frame lives: resolution and first texel in shadow_maps."""
-
-    resolution: int
-    offset: int
 
 
 def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
@@ -128,11 +141,12 @@ def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[
         steps += [
             Clear("cluster_grid"),
             Clear("cluster_list"),
-            Dispatch("cull_clusters", culling | (defines & {"DEPTH_ONLY"}), ((
-                frame, chunk, Bind("clusters"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-                Bind("cluster_list"), Bind("cluster_grid"),
-                Bind("view_planes", VIEW_PLANES_STRIDE * view, VIEW_PLANES_BYTES)),),
-                linear_grid((start + count - 1) // CLUSTER - start // CLUSTER + 1), label=label + "cull_clusters"),
+            dispatch("cull_clusters", culling | (defines & {"DEPTH_ONLY"}), {
+                "frame": frame, "chunk": chunk, "dispatch": "cluster_grid",
+                "view_planes": Bind("view_planes", VIEW_PLANES_STRIDE * view, VIEW_PLANES_BYTES),
+                **same("clusters", "faces", "vert_instance", "instances", "cluster_list")},
+                grid=linear_grid((start + count - 1) // CLUSTER - start // CLUSTER + 1),
+                label=label + "cull_clusters"),
             Clear("status", 4 * STATUS_RECORDS, 4),
             Clear("status", 4 * STATUS_CLIP, 4),
             Clear("dispatch"),
@@ -140,96 +154,84 @@ def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[
             Clear("tile_fill"),
             Clear("tile_occluder"),
             Clear("tile_wide"),
-            Dispatch("setup", defines, ((
-                frame, chunk, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
-                Bind("world_pos"), Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch"),
-                Bind("cluster_list")), (vis,)), indirect=("cluster_grid", 0), label=label + "setup"),
+            dispatch("setup", defines, {
+                "frame_uniform": frame, "chunk": chunk, "vis": vis,
+                **same("faces", "vert_instance", "instances", "materials", "world_pos", "records", "status",
+                       "clip_list", "dispatch", "cluster_list")},
+                indirect=("cluster_grid", 0), label=label + "setup"),
             # the clip pass grows bin_count's grid in `dispatch`, so it reads its own from a copy
             Copy("dispatch", 4 * DISPATCH_CLIP, "clip_grid", 0, 12),
-            Dispatch("clip", defines, ((
-                frame, Bind("faces"), Bind("vert_instance"), Bind("instances"), Bind("materials"),
-                Bind("records"), Bind("status"), Bind("clip_list"), Bind("dispatch")),
-                (vis,)), indirect=("clip_grid", 0), label=label + "clip"),
-            Dispatch("bin_count", binning, ((
-                frame, Bind("records"), Bind("tile_count"), Bind("tile_occluder"), Bind("status")),),
+            dispatch("clip", defines, {
+                "frame": frame, "vis": vis,
+                **same("faces", "vert_instance", "instances", "materials", "records", "status", "clip_list",
+                       "dispatch")},
+                indirect=("clip_grid", 0), label=label + "clip"),
+            dispatch("bin_count", binning, {
+                "frame": frame, **same("records", "tile_count", "tile_occluder", "status")},
                 indirect=("dispatch", 4 * DISPATCH_BIN_COUNT), label=label + "bin_count"),
-            Dispatch("bin_scan", frozenset(), ((
-                frame, Bind("tile_count"), Bind("tile_offset"), Bind("tile_queue"), Bind("status"),
-                Bind("dispatch")),), (1, 1, 1), label=label + "bin_scan"),
-            Dispatch("bin_scatter", binning, ((
-                frame, Bind("records"), Bind("tile_offset"), Bind("tile_fill"), Bind("tile_list"),
-                Bind("status"), Bind("tile_occluder"), Bind("tile_count"), Bind("tile_wide")),),
-                indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER),
-                label=label + "bin_scatter"),
-            Dispatch("raster_tile", defines, ((
-                frame, Bind("records"), Bind("tile_offset"), Bind("tile_count"), Bind("tile_fill"),
-                Bind("tile_wide"), Bind("tile_queue"), Bind("tile_list"), Bind("status")), (vis,)),
-                indirect=("dispatch", 4 * DISPATCH_RASTER_TILE),
-                label=label + "raster_tile"),
+            dispatch("bin_scan", frozenset(), {
+                "frame": frame, **same("tile_count", "tile_offset", "tile_queue", "status", "dispatch")},
+                grid=(1, 1, 1), label=label + "bin_scan"),
+            dispatch("bin_scatter", binning, {
+                "frame": frame, **same("records", "tile_offset", "tile_fill", "tile_list", "status",
+                                       "tile_occluder", "tile_count", "tile_wide")},
+                indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER), label=label + "bin_scatter"),
+            dispatch("raster_tile", defines, {
+                "frame": frame, "vis": vis,
+                **same("records", "tile_offset", "tile_count", "tile_fill", "tile_wide", "tile_queue",
+                       "tile_list", "status")},
+                indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=label + "raster_tile"),
         ]
     return steps
 
 
-def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, height: int,
-               vis64: bool, outputs: frozenset[str], gouraud: bool,
-               shadows: list[ShadowMap], features: frozenset[str], generated: int,
-               occlusion_culling: bool = True, cluster_culling: bool = True,
-               single_instance: bool = False, transform: bool = True) -> list[Step]:
-    """Every step of one frame, in order. ``outputs`` names the output buffers to write
-    (``out_color`` always); the others are bound to the placeholder buffer ``unused``.
-    ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
-    ``shadows``: the shadow maps to render first (depth only, both faces, 32-bit atomics).
-    ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
-    ``SPOT_LIGHTS``, ``DETAIL``, and ``LIGHT_COUNT=n`` for a small fixed number of lights);
-    shading passes are compiled with those (and ``SHADOWS`` when there are shadow maps) only.
-    ``generated``: vertices the tessellate pass computes (geometric displacement) first.
-    ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
-    ``cluster_culling``: clusters of triangles that face away from the camera or lie outside
-    the view are not set up.
-    ``single_instance``: the scene draws one mesh node, so transform and shade are compiled
-    with ``SINGLE_INSTANCE`` (instance 0 everywhere: its loads have one index for every
-    lane).
-    ``transform``: the world-space vertices must be (re)computed; false when their buffers
-    still hold this geometry under these node transforms (tessellated vertices are always
-    recomputed)."""
-    binning = frozenset() if occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
-    culling = frozenset() if cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
-    lighting = features | ({"SHADOWS"} if shadows else set())
-    instance = frozenset({"SINGLE_INSTANCE"}) if single_instance else frozenset()
+def build_plan(config: FrameConfig) -> list[Step]:
+    """Every step of one frame, in order (see the module docstring). Output buffers the
+    frame does not write are bound to the placeholder buffer ``unused``; shading passes are
+    compiled with the frame's lighting features (and ``SHADOWS`` when there are shadow
+    maps) only."""
+    c = config
+    chunks = c.chunks
+    binning = frozenset() if c.occlusion_culling else frozenset({"NO_OCCLUSION_CULLING"})
+    culling = frozenset() if c.cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
+    lighting = c.features | ({"SHADOWS"} if c.shadows else set())
+    instance = frozenset({"SINGLE_INSTANCE"}) if c.single_instance else frozenset()
+    shadow_binds = same("shadow_views", "shadow_maps") if c.shadows else {
+        "shadow_views": "unused_read", "shadow_maps": "unused_read"}
     steps: list[Step] = [Clear("vis"), Clear("status")]
-    if shadows:
+    if c.shadows:
         steps.append(Clear("shadow_maps"))
-    if generated:
-        steps.append(Dispatch("tessellate", frozenset(), ((
-            Bind("tess_params"), Bind("tess_rows"), Bind("tess_source"), Bind("vert_instance"),
-            Bind("instances"), Bind("materials"), Bind("textures"), Bind("texels"), Bind("positions"),
-            Bind("normals"), Bind("uvs")),), linear_grid(generated)))
-    if num_vertices and (transform or generated):
-        steps.append(Dispatch("transform", instance, ((
-            Bind("frame"), Bind("positions"), Bind("normals"), Bind("vert_instance"), Bind("instances"),
-            Bind("world_pos"), Bind("world_normal")),), linear_grid(num_vertices)))
-    if num_vertices:
-        for k, sm in enumerate(shadows):
+    if c.generated:
+        steps.append(dispatch("tessellate", frozenset(), {
+            "params": "tess_params", **same("tess_rows", "tess_source", "vert_instance", "instances", "materials",
+                                            "textures", "texels", "positions", "normals", "uvs")},
+            grid=linear_grid(c.generated)))
+    if c.num_vertices and (c.transform or c.generated):
+        steps.append(dispatch("transform", instance, same(
+            "frame", "positions", "normals", "vert_instance", "instances", "world_pos", "world_normal"),
+            grid=linear_grid(c.num_vertices)))
+    if c.num_vertices:
+        for k, sm in enumerate(c.shadows):
             frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
             steps += _raster(frame, target, frozenset({"DEPTH_ONLY"}), chunks, SHADOW_LABEL,
                              binning, culling, k + 1)
-    if num_vertices and gouraud:
-        steps.append(Dispatch("light_vertices", frozenset(lighting), ((
-            Bind("frame"), Bind("vert_instance"), Bind("instances"), Bind("materials"), Bind("lights"),
-            Bind("world_pos"), Bind("world_normal"), Bind("vertex_color"), *_shadow_binds(shadows),
-            Bind("textures"), Bind("texels")),),
-            linear_grid(num_vertices)))
-    phases = [frozenset({"VIS64"})] if vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
+    if c.num_vertices and c.gouraud:
+        steps.append(dispatch("light_vertices", frozenset(lighting), {
+            **same("frame", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal",
+                   "vertex_color", "textures", "texels"), **shadow_binds},
+            grid=linear_grid(c.num_vertices)))
+    phases = [frozenset({"VIS64"})] if c.vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
         steps += _raster(Bind("frame"), Bind("vis"), defines, chunks, "", binning, culling, 0)
-    out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in outputs)
-    out_binds = tuple(Bind(b if b in outputs else "unused") for b in SHADE_OUTPUTS)
+    out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in c.outputs)
+    out_binds = {b: b if b in c.outputs else "unused" for b in SHADE_OUTPUTS}
     steps += [
         Clear("shade_grid"),
-        Dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if width % BLOCK_W == 0 else set()), ((
-            Bind("frame"), Bind("vis"), Bind("pixel_blocks"), Bind("shade_grid"), Bind("out_color"),
-            *out_binds, Bind("coherent_blocks"), Bind("few_blocks")),), linear_grid(shade_blocks(width, height))),
+        dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if c.width % BLOCK_W == 0 else set()), {
+            "dispatch": "shade_grid", **out_binds,
+            **same("frame", "vis", "pixel_blocks", "out_color", "coherent_blocks", "few_blocks")},
+            grid=linear_grid(c.shade_blocks)),
     ]
     # coherent, pair and few blocks one thread per block (COHERENT, PAIRS, FEW), the others
     # one thread per pixel
@@ -237,22 +239,11 @@ def build_plan(num_vertices: int, chunks: list[tuple[int, int]], width: int, hei
                                   (frozenset({"COHERENT", "PAIRS"}), "coherent_blocks", GRID_PAIRS),
                                   (frozenset({"COHERENT", "FEW"}), "few_blocks", GRID_FEW),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
-        steps.append(Dispatch("shade", out_defines | lighting | variant | instance, ((
-            Bind("frame"), Bind("vis"), Bind("faces"), Bind("vert_instance"), Bind("instances"),
-            Bind("materials"), Bind("lights"), Bind("world_pos"), Bind("world_normal"),
-            Bind("vertex_color" if gouraud else "unused_read"), Bind("out_color"), *out_binds,
-            *_shadow_binds(shadows), Bind("uvs"), Bind("textures"), Bind("texels"),
-            Bind(blocks), Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES), Bind("shade_grid")),),
+        steps.append(dispatch("shade", out_defines | lighting | variant | instance, {
+            "frame_uniform": "frame", "rays_uniform": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES),
+            "vertex_color": "vertex_color" if c.gouraud else "unused_read", "blocks": blocks,
+            "lists": "shade_grid", **out_binds, **shadow_binds,
+            **same("vis", "faces", "vert_instance", "instances", "materials", "lights", "world_pos",
+                   "world_normal", "out_color", "uvs", "textures", "texels")},
             indirect=("shade_grid", 4 * grid)))
     return steps
-
-
-def shade_blocks(width: int, height: int) -> int:
-    """Blocks of BLOCK_W x BLOCK_H pixels in the image (background's threads)."""
-    return -(-width // BLOCK_W) * -(-height // BLOCK_H)
-
-
-def _shadow_binds(shadows: list[ShadowMap]) -> tuple[Bind, Bind]:
-    if shadows:
-        return Bind("shadow_views"), Bind("shadow_maps")
-    return Bind("unused_read"), Bind("unused_read")

@@ -127,6 +127,49 @@ SHADING_MODES = ("flat", "gouraud", "phong")
 
 
 @dataclass
+class Relief:
+    """Relief mapping of a material (in shade, per pixel): the height field ``map`` (its red
+    channel; ``1 - red`` is the depth below the surface, ``depth`` world units at depth 1) is
+    ray-marched with ``linear_steps`` of linear search then ``binary_steps`` of binary search,
+    and the relief darkens where it blocks a light (``shadow_steps`` towards each light,
+    0 = off). The silhouette and the depth output stay the flat surface's."""
+
+    map: Texture
+    depth: float = 0.05
+    linear_steps: int = 24
+    binary_steps: int = 8
+    shadow_steps: int = 16
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.map, Texture):
+            raise TypeError("Relief.map must be a wgraster.Texture")
+        if not (np.isfinite(self.depth) and self.depth >= 0):
+            raise ValueError("relief depth must be finite and >= 0")
+        if not (1 <= self.linear_steps <= 256 and 0 <= self.binary_steps <= 32 and 0 <= self.shadow_steps <= 256):
+            raise ValueError("relief steps out of range (linear 1..256, binary 0..32, shadow 0..256)")
+
+
+@dataclass
+class Displacement:
+    """Geometric displacement of a material (the tessellate pass, before visibility): every
+    face is tessellated into ``tessellation``^2 triangles whose vertices move out along the
+    normal by ``scale * red`` of ``map`` (model units): true silhouettes, depth and shadows
+    of the displaced shape."""
+
+    map: Texture
+    scale: float = 0.05
+    tessellation: int = 16
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.map, Texture):
+            raise TypeError("Displacement.map must be a wgraster.Texture")
+        if not (np.isfinite(self.scale) and self.scale >= 0):
+            raise ValueError("displacement scale must be finite and >= 0")
+        if not 1 <= self.tessellation <= MAX_LEVEL:
+            raise ValueError(f"tessellation (segments per edge) must be in 1..{MAX_LEVEL}")
+
+
+@dataclass
 class Material:
     """The notes' illumination model per surface, in linear RGB:
     ``I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i`` with ``K_A = ka * color``,
@@ -138,13 +181,9 @@ class Material:
     scales the diffuse colour (classical texturing, sRGB texture); ``specular_map`` scales
     ``ks`` by its red channel; ``bump_map`` perturbs the normal by Blinn's formula with height
     ``bump_strength * red`` (world units); ``normal_map`` is a tangent-space normal map;
-    ``displacement_map`` with ``displacement_mode="relief"`` ray-marches the height field
-    (``1 - red`` is the depth below the surface, ``displacement_scale`` world units at depth 1)
-    with ``relief_linear_steps`` of linear search then ``relief_binary_steps`` of binary
-    search, and darkens where the relief blocks a light (``relief_shadow_steps``, 0 = off).
-    ``displacement_mode="geometry"`` instead tessellates every face into ``tessellation``^2
-    triangles and moves the vertices out along the normal by ``displacement_scale * red``
-    (model units) before visibility: true silhouettes, and shadows of the displaced shape.
+    ``relief`` (a ``Relief``) ray-marches a height field per pixel; ``displacement`` (a
+    ``Displacement``) instead tessellates the mesh and moves its vertices. A material takes
+    one of the two at most.
     """
 
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
@@ -161,37 +200,33 @@ class Material:
     bump_map: Texture | None = None
     bump_strength: float = 0.05
     normal_map: Texture | None = None
-    displacement_map: Texture | None = None
-    displacement_mode: Literal["relief", "geometry"] = "relief"
-    displacement_scale: float = 0.05
-    relief_linear_steps: int = 24
-    relief_binary_steps: int = 8
-    relief_shadow_steps: int = 16
-    tessellation: int = 16
+    relief: Relief | None = None
+    displacement: Displacement | None = None
 
     @property
     def maps(self) -> tuple[Texture | None, ...]:
-        """The texture slots, in the order the shader packs them."""
-        return (self.texture, self.specular_map, self.bump_map, self.normal_map, self.displacement_map)
+        """The texture slots, in the order the shader packs them (the last: the relief or
+        displacement height map)."""
+        height = self.relief if self.relief is not None else self.displacement
+        return (self.texture, self.specular_map, self.bump_map, self.normal_map,
+                height.map if height is not None else None)
 
     @property
     def uses_textures(self) -> bool:
         return any(t is not None for t in self.maps)
 
     def __post_init__(self) -> None:
-        for name in ("texture", "specular_map", "bump_map", "normal_map", "displacement_map"):
+        for name in ("texture", "specular_map", "bump_map", "normal_map"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), Texture):
                 raise TypeError(f"{name} must be a wgraster.Texture")
-        if not (np.isfinite(self.bump_strength) and np.isfinite(self.displacement_scale)
-                and self.displacement_scale >= 0):
-            raise ValueError("bump_strength must be finite and displacement_scale finite and >= 0")
-        if self.displacement_mode not in ("relief", "geometry"):
-            raise ValueError("displacement_mode must be 'relief' or 'geometry'")
-        if not 1 <= self.tessellation <= MAX_LEVEL:
-            raise ValueError(f"tessellation (segments per edge) must be in 1..{MAX_LEVEL}")
-        if not (1 <= self.relief_linear_steps <= 256 and 0 <= self.relief_binary_steps <= 32
-                and 0 <= self.relief_shadow_steps <= 256):
-            raise ValueError("relief steps out of range (linear 1..256, binary 0..32, shadow 0..256)")
+        if self.relief is not None and not isinstance(self.relief, Relief):
+            raise TypeError("relief must be a wgraster.Relief")
+        if self.displacement is not None and not isinstance(self.displacement, Displacement):
+            raise TypeError("displacement must be a wgraster.Displacement")
+        if self.relief is not None and self.displacement is not None:
+            raise ValueError("a material takes relief or displacement, not both (they share one height-map slot)")
+        if not np.isfinite(self.bump_strength):
+            raise ValueError("bump_strength must be finite")
         if self.shading not in SHADING_MODES:
             raise ValueError(f"shading must be one of {SHADING_MODES}, got {self.shading!r}")
         for name in ("color", "specular", "emission"):
@@ -478,6 +513,5 @@ class Scene:
     @staticmethod
     def _pad(node: Node, m: np.ndarray) -> float:
         """How far geometric displacement can move node's vertices (world units)."""
-        if node.material.displacement_mode == "geometry" and node.material.displacement_map is not None:
-            return node.material.displacement_scale * float(np.linalg.norm(m[:3, :3], 2))
-        return 0.0
+        d = node.material.displacement
+        return d.scale * float(np.linalg.norm(m[:3, :3], 2)) if d is not None else 0.0

@@ -10,6 +10,8 @@ declaration the source keeps inside ``#ifdef NAME``) to VALUE when the pipeline 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
+from functools import cache
 from importlib.resources import files
 from typing import TYPE_CHECKING
 
@@ -23,8 +25,18 @@ SHADER_DIR: Traversable = files("wgraster") / "wgsl"
 
 _DIRECTIVE = re.compile(r"^\s*#(import|ifdef|ifndef|else|endif)\b\s*(\w*)\s*$")
 _BINDING = re.compile(
-    r"@group\((\d+)\)\s*@binding\((\d+)\)\s*var<\s*(uniform|storage)\s*(?:,\s*(read_write|read))?\s*>")
+    r"@group\((\d+)\)\s*@binding\((\d+)\)\s*var<\s*(uniform|storage)\s*(?:,\s*(read_write|read))?\s*>\s*(\w+)\s*:")
 _BUFFER_TYPE = {"uniform": "uniform", "read": "read-only-storage", "read_write": "storage"}
+
+
+@dataclass(frozen=True)
+class BindingDecl:
+    """Where a pass declares one of its buffers: bind group, binding slot and buffer type
+    (``uniform``, ``read-only-storage`` or ``storage``)."""
+
+    group: int
+    binding: int
+    kind: str
 
 
 class ShaderError(RuntimeError):
@@ -83,6 +95,27 @@ def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Tr
     return "\n".join(out) + "\n"
 
 
+def bindings(code: str, origin: str = "<source>") -> dict[str, BindingDecl]:
+    """The buffers that preprocessed WGSL ``code`` declares, by variable name."""
+    out: dict[str, BindingDecl] = {}
+    slots: set[tuple[int, int]] = set()
+    for g, b, space, access, name in _BINDING.findall(code):
+        decl = BindingDecl(int(g), int(b), _BUFFER_TYPE["uniform" if space == "uniform" else (access or "read")])
+        if name in out or (decl.group, decl.binding) in slots:
+            raise ShaderError(f"{origin}: binding {name} (group {g}, binding {b}) is declared twice")
+        out[name] = decl
+        slots.add((decl.group, decl.binding))
+    return out
+
+
+@cache
+def pass_bindings(name: str, defines: frozenset[str] = frozenset(),
+                  root: Traversable = SHADER_DIR) -> dict[str, BindingDecl]:
+    """The buffers pass ``name`` declares under ``defines``, by WGSL variable name (what a
+    plan's dispatch binds)."""
+    return bindings(preprocess(name, defines, root), f"{name}.wgsl")
+
+
 def override_constants(defines: frozenset[str]) -> dict[str, float]:
     """The pipeline-overridable constants that ``NAME=VALUE`` defines set."""
     return {name: float(value) for name, _, value in (d.partition("=") for d in defines) if value}
@@ -114,10 +147,9 @@ class PipelineCache:
         """An explicit layout from the declarations, so a variant that leaves a binding unused
         (say, an output that was not requested) keeps the same bind group shape."""
         groups: dict[int, list[dict]] = {}
-        for g, b, space, access in _BINDING.findall(code):
-            kind = _BUFFER_TYPE["uniform" if space == "uniform" else (access or "read")]
-            groups.setdefault(int(g), []).append({
-                "binding": int(b), "visibility": wgpu.ShaderStage.COMPUTE, "buffer": {"type": kind}})
+        for decl in bindings(code).values():
+            groups.setdefault(decl.group, []).append({
+                "binding": decl.binding, "visibility": wgpu.ShaderStage.COMPUTE, "buffer": {"type": decl.kind}})
         layouts = [self.device.create_bind_group_layout(entries=groups.get(i, []))
                    for i in range(max(groups, default=-1) + 1)]
         return self.device.create_pipeline_layout(bind_group_layouts=layouts)

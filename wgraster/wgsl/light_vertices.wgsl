@@ -9,6 +9,7 @@
 #import dispatch
 #import fixed
 #import shadow
+#import shadow_buffer
 #import texture
 #import surface
 #import lighting

@@ -31,6 +31,7 @@
 #import color
 #import fixed
 #import shadow
+#import shadow_buffer
 #import texture
 #import surface
 #import lighting

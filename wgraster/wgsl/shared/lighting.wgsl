@@ -2,7 +2,8 @@
 //   I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i
 // with K_A = ka * color, K_D = kd * color, K_S = ks * specular, and each light's term
 // scaled by its shadow-map visibility and relief self-shadowing. Needs `lights`, `frame`,
-// `shadow_views`, `shadow_maps`, `textures` and `texels` declared by the including pass.
+// `shadow_views`, `textures` and `texels` declared by the including pass, and shadow.wgsl's
+// `shadow_texel` (shadow_buffer.wgsl's, which reads `shadow_maps`, in wgraster's passes).
 
 // Light reaching point p from light li: unit direction towards the light and intensity.
 // (Lights are read field by field: a CPU backend gathers every field of a struct copy.)

@@ -1,20 +1,14 @@
 // Shadow-map lookup: the notes' visibility term vis(i). The point is moved off the surface by
 // `normal offset` (+ half the PCF kernel width times the slope, except for area lights)
 // texels along the geometric normal (on the light's side) and `light offset` texels towards the light, then compared with the stored depth of the nearest occluder;
-// PCF averages the comparison over a kernel of texels. Needs `shadow_views` and
-// `shadow_maps` (or, with SHADOW_TEXTURE, `shadow_depth`) declared by the including pass.
+// PCF averages the comparison over a kernel of texels. Needs `shadow_views` declared by the
+// including pass, and `fn shadow_texel(v: ShadowView, t: vec2i) -> u32`, the stored key of
+// texel t (already clamped to the map) of view v, which the including pass provides: the
+// compute passes by `#import shadow_buffer` (the maps in the `shadow_maps` storage buffer).
 
 fn stored_key(v: ShadowView, x: i32, y: i32) -> u32 {
     let r = i32(v.map.y);
-    let t = vec2i(clamp(x, 0, r - 1), clamp(y, 0, r - 1));
-#ifdef SHADOW_TEXTURE
-    // The benchmark's render pipeline: its maps are the layers of a depth texture (1.0 where
-    // nothing was drawn, which no receiver in the light's view is behind), all of one size,
-    // and map.x is the view's layer.
-    return depth_key(textureLoad(shadow_depth, t, i32(v.map.x), 0));
-#else
-    return shadow_maps[v.map.x + u32(t.y * r + t.x)];
-#endif
+    return shadow_texel(v, vec2i(clamp(x, 0, r - 1), clamp(y, 0, r - 1)));
 }
 
 // Distance along the light's axis of a perspective shadow-map depth.

@@ -1,5 +1,7 @@
-// Structs shared by every pass. Host-side packing lives in wgraster/packing.py and must
-// match these layouts byte for byte.
+// Structs shared by every pass. Their host images are the numpy dtypes of the same names in
+// wgraster/layouts.py (with the constants the host mirrors), which wgraster/packing.py
+// fills by field name; tests/test_layouts.py lays these declarations out by WGSL's rules
+// and compares every field with them.
 
 // Per-frame constants (one uniform buffer).
 struct Frame {
@@ -102,7 +104,7 @@ const LIGHT_POINT: u32 = 1u;
 const LIGHT_SPOT: u32 = 2u;
 const LIGHT_AREA: u32 = 3u;
 
-// Lights live in a uniform array of MAX_LIGHTS (packing.MAX_LIGHTS; 32 KiB): a pass reads
+// Lights live in a uniform array of MAX_LIGHTS (layouts.LIGHTS_BYTES: 32 KiB): a pass reads
 // every light's fields for every pixel, and on lavapipe uniform loads cost far less than the
 // same loads from a storage buffer (shade at 1080p: about 5 ms of 40 for one light).
 const MAX_LIGHTS: u32 = 256u;

@@ -1,0 +1,209 @@
+"""BufferPool: every GPU buffer of a Renderer, declared once in ``BUFFERS`` (name -> usage,
+size rule, exact or growable, read back or not) and allocated from a FrameConfig."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import wgpu
+
+from .config import FrameConfig
+from .layouts import (
+    CLIP_ENTRY_BYTES,
+    CLUSTER,
+    COHERENT_BLOCK_BYTES,
+    FEW_BLOCK_BYTES,
+    RECORD_BYTES,
+    STATUS_WORDS,
+)
+from .plan import DISPATCH_BYTES, GRID_WORDS
+
+STORAGE = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
+UNIFORM = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+INDIRECT = STORAGE | wgpu.BufferUsage.INDIRECT
+STAGING = wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST
+TIMESTAMPS = wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC
+
+
+@dataclass(frozen=True)
+class BufferSpec:
+    """How one buffer is made. ``size``: bytes for a frame, or None for a buffer sized by the
+    array uploaded into it (``BufferPool.upload``). ``exact``: reallocated whenever its size
+    changes (else only when it must grow). ``readback``: read by the host after frames, so
+    mappable where the adapter allows (``DeviceInfo.direct_reads``). ``when``: the frames
+    that use it; it is released in the others."""
+
+    usage: int
+    size: Callable[[FrameConfig], int] | None = None
+    exact: bool = True
+    readback: bool = False
+    when: Callable[[FrameConfig], bool] | None = None
+
+
+def _output(bytes_per_pixel: int, name: str) -> BufferSpec:
+    return BufferSpec(STORAGE, lambda c: c.pixels * bytes_per_pixel, readback=True,
+                      when=lambda c: name in c.outputs)
+
+
+def _shadows(c: FrameConfig) -> bool:
+    return bool(c.shadows)
+
+
+def _tiles(c: FrameConfig) -> int:
+    return c.max_tiles * 4
+
+
+BUFFERS: dict[str, BufferSpec] = {
+    # geometry (encode.encode_geometry)
+    "positions": BufferSpec(STORAGE),
+    "normals": BufferSpec(STORAGE),
+    "faces": BufferSpec(STORAGE),
+    "vert_instance": BufferSpec(STORAGE),
+    "uvs": BufferSpec(STORAGE),
+    "clusters": BufferSpec(STORAGE),
+    "tess_rows": BufferSpec(STORAGE),
+    "tess_source": BufferSpec(STORAGE),
+    "tess_params": BufferSpec(UNIFORM),
+    # per scene and per frame (encode.encode_frame, encode_instances, encode_textures)
+    "frame": BufferSpec(UNIFORM, exact=False),
+    "view_planes": BufferSpec(STORAGE, exact=False),
+    "chunk": BufferSpec(UNIFORM, exact=False),
+    "instances": BufferSpec(STORAGE, exact=False),
+    "materials": BufferSpec(STORAGE, exact=False),
+    "lights": BufferSpec(UNIFORM, exact=False),
+    "textures": BufferSpec(STORAGE),
+    "texels": BufferSpec(STORAGE),
+    "shadow_frames": BufferSpec(UNIFORM, exact=False, when=_shadows),
+    "shadow_views": BufferSpec(STORAGE, exact=False, when=_shadows),
+    # written by the passes
+    "world_pos": BufferSpec(STORAGE, lambda c: c.num_vertices * 16),
+    "world_normal": BufferSpec(STORAGE, lambda c: c.num_vertices * 16),
+    "vertex_color": BufferSpec(STORAGE, lambda c: c.num_vertices * 32, when=lambda c: c.gouraud),
+    "shadow_maps": BufferSpec(STORAGE, lambda c: 4 * c.shadow_texels, when=_shadows),
+    "vis": BufferSpec(STORAGE, lambda c: c.pixels * 8),
+    "out_color": _output(4, "out_color"),
+    "out_linear": _output(16, "out_linear"),
+    "out_depth": _output(4, "out_depth"),
+    "out_normal": _output(12, "out_normal"),
+    "out_ids": _output(8, "out_ids"),
+    "tile_count": BufferSpec(STORAGE, _tiles),
+    "tile_fill": BufferSpec(STORAGE, _tiles),
+    "tile_wide": BufferSpec(STORAGE, _tiles),
+    "tile_occluder": BufferSpec(STORAGE, _tiles),
+    "tile_offset": BufferSpec(STORAGE, _tiles),
+    "tile_queue": BufferSpec(STORAGE, _tiles),
+    "records": BufferSpec(STORAGE, lambda c: c.record_capacity * RECORD_BYTES, exact=False),
+    "tile_list": BufferSpec(STORAGE, lambda c: c.list_capacity * 4, exact=False),
+    "clip_list": BufferSpec(STORAGE, lambda c: c.clip_capacity * CLIP_ENTRY_BYTES, exact=False),
+    "cluster_list": BufferSpec(STORAGE, lambda c: (-(-c.chunk_triangles // CLUSTER) + 1) * 4),
+    "cluster_grid": BufferSpec(INDIRECT, lambda c: 16, exact=False),
+    "status": BufferSpec(STORAGE, lambda c: STATUS_WORDS * 4, exact=False, readback=True),
+    "dispatch": BufferSpec(INDIRECT, lambda c: DISPATCH_BYTES, exact=False),
+    "clip_grid": BufferSpec(INDIRECT, lambda c: 16, exact=False),
+    "shade_grid": BufferSpec(INDIRECT, lambda c: 4 * GRID_WORDS, exact=False),
+    # shade's lists of pixel blocks (it stops at their lengths in shade_grid): block indices,
+    # and for coherent and pair blocks a CoherentBlock, for few blocks a FewBlock
+    # (shared/outputs.wgsl)
+    "pixel_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * 4),
+    "coherent_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * COHERENT_BLOCK_BYTES),
+    "few_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * FEW_BLOCK_BYTES),
+    # placeholders bound where a pass's variable has nothing to read or write this frame
+    "unused": BufferSpec(STORAGE, lambda c: 16, exact=False),
+    "unused_read": BufferSpec(STORAGE, lambda c: 256, exact=False),
+    # the executor's
+    "staging": BufferSpec(STAGING, exact=False),
+    "timestamps": BufferSpec(TIMESTAMPS, exact=False),
+}
+
+# the frame-sized buffers checked against the binding limit before any is allocated, with what
+# the error message calls each
+_CHECKED = {"vis": "a {w}x{h} visibility buffer", "out_color": "the color output at {w}x{h}",
+            "out_linear": "the linear output at {w}x{h}", "out_depth": "the depth output at {w}x{h}",
+            "out_normal": "the normal output at {w}x{h}", "out_ids": "the ids output at {w}x{h}",
+            "vertex_color": "Gouraud vertex colours", "shadow_maps": "shadow maps"}
+
+
+class BufferPool:
+    """The GPU buffers of one device, by name. ``generation`` counts (re)allocations and
+    releases, so bind groups made for older buffers can be dropped."""
+
+    def __init__(self, device: wgpu.GPUDevice, direct_reads: bool):
+        self.device = device
+        self.direct_reads = direct_reads
+        self.max_binding = int(device.limits["max-storage-buffer-binding-size"])
+        self._buffers: dict[str, wgpu.GPUBuffer] = {}
+        self.generation = 0
+
+    def __getitem__(self, name: str) -> wgpu.GPUBuffer:
+        try:
+            return self._buffers[name]
+        except KeyError:
+            raise KeyError(f"no buffer {name!r} in the pool (have {sorted(self._buffers)})") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._buffers
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._buffers)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(b.size for b in self._buffers.values())
+
+    def check_binding(self, what: str, nbytes: int) -> None:
+        """Refuse a binding larger than the adapter allows, saying what it was for."""
+        if nbytes > self.max_binding:
+            raise ValueError(f"{what} need {nbytes / 2**20:.0f} MiB in one buffer binding; this adapter "
+                             f"allows {self.max_binding / 2**20:.0f} MiB (use a smaller image, shadow "
+                             "resolution or fewer textures)")
+
+    def ensure(self, name: str, size: int) -> wgpu.GPUBuffer:
+        """Buffer ``name`` with at least ``size`` bytes (exactly, rounded to 16, for an exact
+        one), made with its declared usage."""
+        spec = BUFFERS[name]
+        size = max(16, -(-int(size) // 16) * 16)
+        b = self._buffers.get(name)
+        if b is None or b.size < size or (spec.exact and b.size != size):
+            if b is not None:
+                b.destroy()
+            usage = spec.usage | (wgpu.BufferUsage.MAP_READ if spec.readback and self.direct_reads else 0)
+            b = self.device.create_buffer(label=name, size=size, usage=usage)
+            self._buffers[name] = b
+            self.generation += 1
+        return b
+
+    def upload(self, name: str, data: np.ndarray) -> None:
+        """Write ``data`` to buffer ``name`` (made or grown to hold it)."""
+        data = np.ascontiguousarray(data)
+        b = self.ensure(name, data.nbytes)
+        if data.nbytes:
+            self.device.queue.write_buffer(b, 0, data)
+
+    def release(self, *names: str) -> None:
+        for name in names:
+            if name in self._buffers:
+                self._buffers.pop(name).destroy()
+                self.generation += 1
+
+    def allocate(self, config: FrameConfig) -> None:
+        """Every buffer the frame needs, sized by ``config``; those it does not use are
+        released. Buffers filled by uploads get a placeholder until their first upload."""
+        for name, what in _CHECKED.items():
+            spec = BUFFERS[name]
+            if spec.when is None or spec.when(config):
+                self.check_binding(what.format(w=config.width, h=config.height), spec.size(config))
+        for name, spec in BUFFERS.items():
+            if spec.usage in (STAGING, TIMESTAMPS):
+                continue
+            if spec.when is not None and not spec.when(config):
+                self.release(name)
+            elif spec.size is not None:
+                self.ensure(name, spec.size(config))
+            elif name not in self._buffers:
+                self.ensure(name, 16)
+
+    def close(self) -> None:
+        """Release every buffer."""
+        self.release(*list(self._buffers))
