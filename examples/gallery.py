@@ -1,4 +1,5 @@
-"""A gallery of the course notes' classic algorithms, one image each, rendered with wgraster.
+"""A gallery of the classic algorithms of K. Bouatouch's course "Basic Computer Graphics"
+(IRISA), one image each, rendered with wgraster.
 
     python examples/gallery.py [OUT_DIR]     (default: gallery/)
 
@@ -48,7 +49,7 @@ def transforms():
 
 
 def camera_cop_vrp():
-    """The notes' camera: COP, VRP, VUP and focal distance d with window half-height h."""
+    """The course's camera: COP, VRP, VUP and focal distance d with window half-height h."""
     scene = base()
     for x in (-1.5, 0, 1.5):
         scene.add(SPHERE, material=wr.Material(color=(0.8, 0.5, 0.2)), transform=wr.translate(x, 0, 0) @ wr.scale(0.6))

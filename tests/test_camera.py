@@ -1,4 +1,5 @@
-"""Camera conventions: OpenCV intrinsics and pose, the notes' COP/VRP form, K round trip."""
+"""Camera conventions: OpenCV intrinsics and pose, the COP/VRP form of Bouatouch's course,
+K round trip."""
 
 from __future__ import annotations
 

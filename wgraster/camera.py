@@ -159,9 +159,10 @@ class Camera:
     def from_cop_vrp(cls, cop: ArrayLike, vrp: ArrayLike, vup: ArrayLike, d: float = 1.0,
                      fov_y: float | None = None, h: float | None = None, width: int = 640,
                      height: int = 480, near: float = 0.1, far: float = 100.0) -> Camera:
-        """The course notes' camera: centre of projection COP (the eye), view reference point
-        VRP (the target), view-up vector VUP, focal distance ``d`` and either the field of view
-        ``fov_y`` (degrees) or the half-height ``h = tan(fov_y / 2) * d`` of the screen window."""
+        """The camera of Bouatouch's course (Basic Computer Graphics): centre of projection COP
+        (the eye), view reference point VRP (the target), view-up vector VUP, focal distance
+        ``d`` and either the field of view ``fov_y`` (degrees) or the half-height
+        ``h = tan(fov_y / 2) * d`` of the screen window."""
         if (fov_y is None) == (h is None):
             raise ValueError("give exactly one of fov_y or h")
         if not d > 0:

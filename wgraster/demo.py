@@ -1,4 +1,5 @@
-"""The built-in demo scene: the course notes' shading on three spheres and a floor."""
+"""The built-in demo scene: the shading of Bouatouch's course (Basic Computer Graphics) on three
+spheres and a floor."""
 
 from __future__ import annotations
 

@@ -95,7 +95,7 @@ class Renderer:
         self._geometry = None
         self._texture_key: tuple | None = None
         # what the instances buffer was packed from: most frames of a scene move only the
-        # camera, and packing checks and inverts every node's matrix (ms for 64 nodes)
+        # camera, and packing checks and inverts every node's matrix
         self._instance_key: tuple | None = None
         # world_pos / world_normal no longer match the uploaded vertices and instances:
         # transform runs in the next frame (frames that move only the camera skip it)

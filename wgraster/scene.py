@@ -171,7 +171,7 @@ class Displacement:
 
 @dataclass
 class Material:
-    """The notes' illumination model per surface, in linear RGB:
+    """The illumination model of K. Bouatouch's course (Basic Computer Graphics) per surface, in linear RGB:
     ``I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i`` with ``K_A = ka * color``,
     ``K_D = kd * color``, ``K_S = ks * specular``, ``n = shininess``, ``I_E = emission``.
 
@@ -339,7 +339,7 @@ class SpotLight:
 @dataclass
 class AreaLight:
     """A one-sided emitting rectangle or disc centred at ``position`` and facing
-    ``direction``, with radiance ``color * intensity``: the notes' area light, "capable of
+    ``direction``, with radiance ``color * intensity``: the course's area light, "capable of
     generating soft shadows". ``size`` is the disc's diameter, or the rectangle's
     (width, height) with width along ``tangent`` (any vector not parallel to ``direction``).
     Shading samples the emitter on a stratified ``samples`` x ``samples`` grid; with

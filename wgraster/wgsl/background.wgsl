@@ -7,11 +7,12 @@
 // on a multiple of 4 pixels) a block row is read as 2 vec4 loads and written as one vec4
 // store per 32-bit output: on a CPU backend each load or store instruction costs about the
 // same whatever its width, and this pass touches every pixel.
-// Reads: frame, vis. Writes: out_color and the requested AOVs (empty blocks), pixel_blocks
-//        (block indices), coherent_blocks (CoherentBlock: the block's index, its triangles
-//        and which pixels show which; the coherent list from the start, the pair list from
-//        the end), few_blocks (FewBlock entries), dispatch (the shade_grid buffer, cleared
-//        beforehand and named for grow_grid: the four grids and list lengths at
+// Reads: frame, vis. Writes: out_color and the requested AOVs out_linear, out_depth,
+//        out_normal, out_ids (empty blocks), pixel_blocks (block indices), coherent_blocks
+//        (CoherentBlock: the block's index, its triangles and which pixels show which; the
+//        coherent list from the start, the pair list from the end), few_blocks (FewBlock
+//        entries: the same for three or four triangles), dispatch (the shade_grid buffer,
+//        cleared beforehand and named for grow_grid: the four grids and list lengths at
 //        GRID_PIXELS, GRID_COHERENT, GRID_PAIRS and GRID_FEW).
 #import types
 #import dispatch
@@ -41,7 +42,7 @@
 #endif
 
 #ifdef ALIGNED_BLOCKS
-// A block's two rows are written out (a loop over them with a bound test cost 15-20 % more),
+// A block's two rows are written out (a loop over them with a bound test costs more),
 // the second behind a test for the image's last row (memory operations behind a branch
 // that no lane takes are skipped).
 const_assert BLOCK_W == 4u && BLOCK_H == 2u;

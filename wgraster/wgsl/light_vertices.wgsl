@@ -1,6 +1,7 @@
-// light_vertices: Gouraud shading's per-vertex lighting (the notes: "compute RGB colour at
-// each vertex"), for vertices of Gouraud materials only. Double-sided materials also get the
-// colour of the back side (normal flipped), which shade uses on visible back faces.
+// light_vertices: Gouraud shading's per-vertex lighting (Bouatouch's course, Basic Computer
+// Graphics: "compute RGB colour at each vertex"), for vertices of Gouraud materials only.
+// Double-sided materials also get the colour of the back side (normal flipped), which shade
+// uses on visible back faces.
 // Shadows are looked up at the vertices too (lighting at vertices includes vis(i)).
 // Reads: frame, vert_instance, instances, materials, lights, world_pos, world_normal,
 //        shadow_views, shadow_maps, textures and texels (relief self-shadowing, DETAIL).

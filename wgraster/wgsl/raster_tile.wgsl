@@ -4,8 +4,7 @@
 // rows (four 4-pixel strips) with additions; it keeps the nearest (depth, id) per pixel
 // in registers and makes one visibility write per pixel (a plain store: no other thread of
 // this dispatch writes that pixel). A whole column per thread amortizes the per-entry work
-// (record fetch, bbox test, edge set-up) over 16 pixels: on lavapipe 2x faster than a
-// 4-pixel strip per thread.
+// (record fetch, bbox test, edge set-up) over 16 pixels, not the 4 of a strip per thread.
 // A tile's list holds the narrow triangles (32-bit edge functions are exact) at its front
 // and the wide ones at its back (bin_scatter), walked by two loops so that the 64-bit code,
 // which a SIMD backend would run for every entry, runs only for wide ones.

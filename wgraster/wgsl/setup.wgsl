@@ -4,8 +4,8 @@
 // rare triangle that crosses the near plane or the guard band, a place on the clip list for
 // the clip pass, with the clip coordinates computed here (kept out of this hot path: a SIMD
 // backend would run its code for every triangle).
-// Reads: frame, chunk, cluster_list, faces, vert_instance, instances, materials, world_pos
-//        (clip coordinates from to_clip).
+// Reads: frame_uniform (the frame), chunk, cluster_list, faces, vert_instance, instances,
+//        materials, world_pos (clip coordinates from to_clip).
 // Writes: vis (small triangles), records, clip_list, status, dispatch (clip and bin_count
 //         grids).
 #import types
@@ -18,7 +18,7 @@
 
 @group(0) @binding(0) var<uniform> frame_uniform: Frame;
 // a private copy (made first in main): lavapipe reloads a uniform at every use, and the
-// small-triangle walk uses the frame for every pixel; ico8 at 1080p 39 -> 35 ms
+// small-triangle walk uses the frame for every pixel; a private copy stays in registers
 var<private> frame: Frame;
 @group(0) @binding(1) var<uniform> chunk: Chunk;
 @group(0) @binding(2) var<storage, read> faces: array<u32>;

@@ -11,12 +11,14 @@
 //   branch a lane takes, so the modes only choose the inputs): flat lights the face
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
-// Reads: frame, rays, vis (the pixel list's variant), faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color,
-//        shadow_views, shadow_maps, uvs, textures, texels,
-//        blocks (coherent_blocks: CoherentBlock entries, the pair list's from the buffer's
-//        end; or pixel_blocks: block indices), lists (shade_grid: the lists' lengths; the
-//        grid comes from there too, filled by background).
+// Reads: frame_uniform (the frame buffer), rays_uniform (its second half), vis (the pixel
+//        list's variant), faces, vert_instance, instances, materials, lights, world_pos,
+//        world_normal, vertex_color (Gouraud), shadow_views and shadow_maps (SHADOWS), uvs,
+//        textures and texels (DETAIL), blocks (the variant's list: with FEW few_blocks,
+//        FewBlock entries; else with COHERENT coherent_blocks, CoherentBlock entries, the
+//        pair list's (PAIRS) from the buffer's end; else pixel_blocks, block indices),
+//        lists (shade_grid: the lists' lengths; the grid comes from there too, filled by
+//        background). The host binds each buffer by these variable names (wgraster/plan.py).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
 //   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
 //   barycentrics at the neighbouring pixel centres.
@@ -69,15 +71,14 @@
 // The camera's view rays, a uniform binding of their own (the frame buffer's second half)
 // rather than fields of `frame`: lavapipe (Mesa 22.3) can inline a uniform buffer's values
 // into a pass and then recompiles the pass at every dispatch after they were rewritten,
-// keeping each copy; camera matrices read from `frame` in shade set that off (~3 ms and
-// 0.4 MB more per dispatch, which test_memory catches).
+// keeping each copy; camera matrices read from `frame` in shade set that off (test_memory
+// catches the memory the copies keep).
 @group(0) @binding(21) var<uniform> rays_uniform: ViewRays;
 @group(0) @binding(22) var<storage, read> lists: array<u32, GRID_WORDS>;
 
 // Private copies of both, made once per thread (load_constants): lavapipe reloads a uniform
 // at every use, and the pixel loop uses the frame's fields (image size, view, eye, ambient,
-// lights' count) and the rays for every pixel; a private copy stays in registers. Coherent
-// shade at 1080p: 37 -> 30 ms (ico4), the pixel list 64 -> 58 ms (ico7); same bytes.
+// lights' count) and the rays for every pixel; a private copy stays in registers.
 var<private> frame: Frame;
 var<private> rays: ViewRays;
 
@@ -262,9 +263,8 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
 // elsewhere). Which pixel shows which triangle comes with the list entry (background found
 // it), so the block's keys are not read again. The lists are apart because picking a
 // triangle per pixel costs a CPU SIMD backend its selects in every lane, and most blocks
-// show one triangle (coherent shade at 1080p on ico4 with the pick: 24.4 ms, without:
-// 20.1); a few block's three picks per pixel still cost far less than shading its pixels
-// one thread each, each gathering its triangle.
+// show one triangle; a few block's three picks per pixel still cost far less than shading
+// its pixels one thread each, each gathering its triangle.
 @compute @workgroup_size(SHADE_WG)
 fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {

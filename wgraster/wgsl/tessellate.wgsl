@@ -1,13 +1,13 @@
-// tessellate: geometric displacement (the notes: "the geometry must be displaced before
-// visibility is determined"). One thread per generated vertex of a displaced mesh: its point
-// on the parent triangle's barycentric grid, moved along the interpolated normal by
-// displacement_scale * height(uv); its normal is that of the displaced surface (Blinn's
-// formula with B = the displacement, in the parent face's tangent frame, so normals can
-// differ slightly across parent edges). Points on a parent edge are interpolated from the
-// edge's lower-indexed vertex in integer steps, so neighbouring parents that share the edge's
-// vertices produce bit-identical points and the displaced surface stays watertight (faces
-// split at uv seams or hard edges do not share them, and can open there). Runs before
-// transform, in model space.
+// tessellate: geometric displacement (Bouatouch's course, Basic Computer Graphics: "the
+// geometry must be displaced before visibility is determined"). One thread per generated
+// vertex of a displaced mesh: its point on the parent triangle's barycentric grid, moved
+// along the interpolated normal by displacement_scale * height(uv); its normal is that of
+// the displaced surface (Blinn's formula with B = the displacement, in the parent face's
+// tangent frame, so normals can differ slightly across parent edges). Points on a parent
+// edge are interpolated from the edge's lower-indexed vertex in integer steps, so
+// neighbouring parents that share the edge's vertices produce bit-identical points and the
+// displaced surface stays watertight (faces split at uv seams or hard edges do not share
+// them, and can open there). Runs before transform, in model space.
 // Reads: params (the tess_params buffer: generated vertex count and first index), tess_rows,
 //        tess_source, vert_instance, instances, materials, textures, texels.
 // Writes: positions, normals, uvs (the generated range, from first_generated on).

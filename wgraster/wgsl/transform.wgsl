@@ -4,7 +4,8 @@
 // the renderer runs this pass only when the geometry or a node's transform changed (or
 // tessellate rewrote the displaced vertices), not for frames that move only the camera, and
 // shadow views need no pass of their own.
-// Reads: positions, normals (model space), vert_instance, instances.
+// Reads: frame (the vertex count), positions, normals (model space), vert_instance,
+//        instances.
 // Writes: world_pos (xyz, w = 1) and world_normal (unit xyz or 0, w = 0).
 // SINGLE_INSTANCE: the scene has one mesh node.
 #import types

@@ -1,4 +1,4 @@
-// The course notes' illumination model, per light i:
+// The illumination model of Bouatouch's course (Basic Computer Graphics), per light i:
 //   I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i
 // with K_A = ka * color, K_D = kd * color, K_S = ks * specular, and each light's term
 // scaled by its shadow-map visibility and relief self-shadowing. Needs `lights`, `frame`,
@@ -106,7 +106,7 @@ fn area_light(m: Lit, li: u32, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
     return c * lights[li].color.rgb;
 }
 
-// The notes' vis(i): shadow maps (SHADOWS) and relief self-shadowing (DETAIL). A CPU SIMD
+// The course's vis(i): shadow maps (SHADOWS) and relief self-shadowing (DETAIL). A CPU SIMD
 // backend runs every branch some lane takes, so features a frame does not use are compiled
 // out by these defines rather than skipped at run time.
 fn light_visibility(li: u32, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
@@ -122,9 +122,8 @@ fn light_visibility(li: u32, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
 
 // The frame's lights, besides ambient ones. The renderer compiles frames with few lights
 // for their count (LIGHT_COUNT, a pipeline constant): a CPU backend unrolls a loop of known
-// length, and can then keep a coherent block's light loads out of its pixel loop, where the
-// mere presence of a loop of unknown length costs it (coherent shade at 1080p, one light:
-// 27.7 -> 22.8 ms on ico4).
+// length, and can then keep a coherent block's light loads out of its pixel loop, which the
+// mere presence of a loop of unknown length keeps it from doing.
 #ifdef LIGHT_COUNT
 override LIGHT_COUNT: u32;
 fn light_count() -> u32 {

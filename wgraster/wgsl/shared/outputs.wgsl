@@ -13,8 +13,8 @@
 // per block with each triangle gathered once (the COHERENT variant of shade, and COHERENT
 // with PAIRS or FEW, which pick each pixel's triangle); the others are shaded one thread
 // per pixel. A 4 x 2 block meets fewer triangles than
-// an 8 x 1 one (a shorter perimeter), so more blocks are coherent or pairs: at 1080p the
-// pixel list holds 485k instead of 822k pixels on ico7, 181k instead of 415k on ico6.
+// an 8 x 1 one (a shorter perimeter), so more blocks are coherent or pairs and fewer pixels
+// are left to the pixel list.
 const BLOCK_W: u32 = 4u;
 const BLOCK_H: u32 = 2u;
 const SHADE_BLOCK: u32 = BLOCK_W * BLOCK_H;

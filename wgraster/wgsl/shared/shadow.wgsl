@@ -1,10 +1,12 @@
-// Shadow-map lookup: the notes' visibility term vis(i). The point is moved off the surface by
-// `normal offset` (+ half the PCF kernel width times the slope, except for area lights)
-// texels along the geometric normal (on the light's side) and `light offset` texels towards the light, then compared with the stored depth of the nearest occluder;
-// PCF averages the comparison over a kernel of texels. Needs `shadow_views` declared by the
-// including pass, and `fn shadow_texel(v: ShadowView, t: vec2i) -> u32`, the stored key of
-// texel t (already clamped to the map) of view v, which the including pass provides: the
-// compute passes by `#import shadow_buffer` (the maps in the `shadow_maps` storage buffer).
+// Shadow-map lookup: the visibility term vis(i) of Bouatouch's course (Basic Computer
+// Graphics). The point is moved off the surface by `normal offset` (+ half the PCF kernel
+// width times the slope, except for area lights) texels along the geometric normal (on the
+// light's side) and `light offset` texels towards the light, then compared with the stored
+// depth of the nearest occluder; PCF averages the comparison over a kernel of texels.
+// Needs `shadow_views` declared by the including pass, and
+// `fn shadow_texel(v: ShadowView, t: vec2i) -> u32`, the stored key of texel t (already
+// clamped to the map) of view v, which the including pass provides: the compute passes by
+// `#import shadow_buffer` (the maps in the `shadow_maps` storage buffer).
 
 fn stored_key(v: ShadowView, x: i32, y: i32) -> u32 {
     let r = i32(v.map.y);

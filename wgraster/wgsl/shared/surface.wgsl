@@ -1,7 +1,8 @@
-// Surface detail in the deferred pass (the notes' "Textures", "Bump mapping", "Displacement
-// mapping"): tangent frames from the uv layout, Blinn's perturbed normal, tangent-space
-// normal maps, and relief mapping (ray-marching a height field: linear then binary search,
-// and self-shadowing towards each light). Needs texture.wgsl.
+// Surface detail in the deferred pass ("Textures", "Bump mapping", "Displacement mapping" in
+// Bouatouch's course, Basic Computer Graphics): tangent frames from the uv layout, Blinn's
+// perturbed normal, tangent-space normal maps, and relief mapping (ray-marching a height
+// field: linear then binary search, and self-shadowing towards each light). Needs
+// texture.wgsl.
 
 // dP/du and dP/dv of a triangle (world units per uv unit) from its positions and uvs.
 struct TangentFrame {
@@ -27,7 +28,7 @@ fn height(map: i32, uv: vec2f) -> f32 {
     return sample_bilinear(textures[map], 0u, uv).r;
 }
 
-// Blinn 1978, as the notes derive it for P' = P + B n:
+// Blinn 1978, as the course derives it for P' = P + B n:
 //   N' = N + (B_u (n x P_v) - B_v (n x P_u)),  N = P_u x P_v (oriented along n),
 // with B = strength * height and B_u, B_v central differences one texel apart.
 fn bump_normal(map: i32, strength: f32, uv: vec2f, n: vec3f, f: TangentFrame) -> vec3f {

@@ -106,7 +106,7 @@ const LIGHT_AREA: u32 = 3u;
 
 // Lights live in a uniform array of MAX_LIGHTS (layouts.LIGHTS_BYTES: 32 KiB): a pass reads
 // every light's fields for every pixel, and on lavapipe uniform loads cost far less than the
-// same loads from a storage buffer (shade at 1080p: about 5 ms of 40 for one light).
+// same loads from a storage buffer.
 const MAX_LIGHTS: u32 = 256u;
 
 struct Light {
