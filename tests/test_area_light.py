@@ -51,6 +51,28 @@ def disc_irradiance(points: np.ndarray, centre, radius: float, n: int = 120) -> 
     return e
 
 
+# every 4th pixel of every 4th row: the fast variants' reference (the NumPy integrals over
+# all 96 x 96 pixels take most of the slow tests' time)
+SUB = (slice(1, None, 4), slice(2, None, 4))
+
+
+def test_unoccluded_irradiance_matches_the_integral_on_a_pixel_grid(renderer):
+    """The fast variant of the next test: the same renders, checked against the same
+    integral on a 24 x 24 grid of the pixels, and on the axis against the closed form."""
+    a, h = 0.8, 1.5
+    light = wr.AreaLight(position=(0, h, 0), shape="disc", size=2 * a, intensity=1.0, samples=8)
+    got = renderer.render(floor_scene(light), top_camera(), outputs=("color_linear",)).color_linear[..., 0]
+    want = disc_irradiance(floor_points()[SUB], (0, h, 0), a)
+    assert want.shape == (24, 24)
+    np.testing.assert_allclose(got[SUB], want, rtol=0.015)
+    centre = got[H // 2 - 1:H // 2 + 1, W // 2 - 1:W // 2 + 1].mean()
+    assert abs(centre / (np.pi * a * a / (h * h + a * a)) - 1) < 0.01
+    light.samples = 16
+    fine = renderer.render(floor_scene(light), top_camera(), outputs=("color_linear",)).color_linear[..., 0]
+    assert np.abs(fine[SUB] - want).max() < np.abs(got[SUB] - want).max()
+
+
+@pytest.mark.slow
 def test_unoccluded_irradiance_matches_the_integral(renderer):
     """Tolerance: 1.5 % relative over the floor (8 x 8 stratified samples of the disc, the
     midpoint rule's error), and 1 % on the axis, where the closed form is pi a^2/(h^2+a^2)."""
@@ -68,6 +90,24 @@ def test_unoccluded_irradiance_matches_the_integral(renderer):
     assert np.abs(fine - want).max() < np.abs(got - want).max()
 
 
+def test_rect_light_matches_the_integral_on_a_pixel_grid(renderer):
+    """The fast variant of the next test: the same render against the same integral on a
+    24 x 24 grid of the pixels."""
+    light = wr.AreaLight(position=(0.3, 1.2, -0.2), shape="rect", size=(1.0, 0.5), intensity=2.0, samples=8)
+    got = renderer.render(floor_scene(light), top_camera(), outputs=("color_linear",)).color_linear[..., 0]
+    pts = floor_points()[SUB]
+    u = (np.arange(100) + 0.5) / 100 - 0.5
+    ux, uz = np.meshgrid(u * 1.0, u * 0.5)
+    src = np.stack([ux.ravel() + 0.3, np.full(ux.size, 1.2), uz.ravel() - 0.2], 1)
+    d = src[None] - pts.reshape(-1, 1, 3)
+    d2 = np.sum(d * d, -1)
+    c = d[..., 1] / np.sqrt(d2)
+    want = np.sum(c * c * (0.5 / ux.size) / d2, -1).reshape(pts.shape[:2])
+    assert want.shape == (24, 24)
+    np.testing.assert_allclose(got[SUB], 2.0 * want, rtol=0.015)
+
+
+@pytest.mark.slow
 def test_rect_light_matches_the_integral(renderer):
     light = wr.AreaLight(position=(0.3, 1.2, -0.2), shape="rect", size=(1.0, 0.5), intensity=2.0, samples=8)
     f = renderer.render(floor_scene(light), top_camera(), outputs=("color_linear",))

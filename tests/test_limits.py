@@ -5,6 +5,7 @@ indirect grid past 65,535 workgroups (two rows) shades every block."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import ndc_camera
 
 import wgraster as wr
@@ -14,6 +15,7 @@ from wgraster.plan import Dispatch
 W, H = 1920, 1080
 
 
+@pytest.mark.slow
 def test_ten_million_triangles_at_1080p(renderer, monkeypatch):
     nx, ny = 2500, 2000                      # 2 * nx * ny = 10,000,000 triangles
     x0, x1, y0, y1 = 20.3, 1900.7, 10.6, 1070.2   # screen rectangle, edges off pixel centres
@@ -64,6 +66,7 @@ def test_ten_million_triangles_at_1080p(renderer, monkeypatch):
     assert sure.sum() > 1_000_000 and np.array_equal(ids[sure], want[sure])
 
 
+@pytest.mark.slow
 def test_shade_grid_with_two_rows_of_workgroups(renderer):
     """3840 x 1152 covered by 1-pixel-wide slivers cut into 2-pixel-tall pieces: every
     4 x 2 block shows eight triangles (more than the four of a few block), so all

@@ -16,6 +16,26 @@ RSS_MARGIN = 40 * 2**20  # bytes of RSS growth tolerated after the warm-up frame
 WARMUP = 10              # frames before the RSS reference (allocator and driver caches settle)
 
 
+def test_a_few_orbiting_frames_keep_their_buffers_pipelines_and_geometry(renderer) -> None:
+    """The fast variant of the two tests below (their RSS checks need hundreds of frames):
+    after the first frame of a scene with a shadow-casting light, frames from a camera that
+    moves every frame allocate no GPU buffer, compile no pipeline and upload no geometry."""
+    scene = wg.Scene()
+    scene.add(wg.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=3)))
+    scene.add(wg.Mesh.from_trimesh(trimesh.creation.box((4, 0.1, 4))), transform=wg.translate(0, -1.2, 0))
+    scene.add(wg.DirectionalLight(direction=(-0.4, -1, -0.3), shadow=wg.Shadow(resolution=128)))
+    frames = 24
+    for i in range(frames):
+        a = 2 * np.pi * i / frames
+        camera = wg.Camera.look_at((3 * np.sin(a), 1.0, 3 * np.cos(a)), width=64, height=64)
+        frame = renderer.render(scene, camera, outputs=("color", "depth"))
+        if i == 0:
+            gpu_bytes, compiled, uploads = renderer.gpu_bytes, renderer.pipelines.compiled, renderer.uploads
+        assert (renderer.gpu_bytes, renderer.pipelines.compiled, renderer.uploads) == (gpu_bytes, compiled, uploads), i
+        assert (frame.color[..., 3] > 0).any()
+
+
+@pytest.mark.slow
 def test_repeated_renders_do_not_grow_memory() -> None:
     if rss_bytes() is None:
         pytest.skip("no /proc/self/status on this platform")
@@ -40,6 +60,7 @@ def test_repeated_renders_do_not_grow_memory() -> None:
         assert renderer.uploads == 1
 
 
+@pytest.mark.slow
 def test_an_orbiting_camera_with_shadows_does_not_grow_memory() -> None:
     """Every frame a new camera (so new uniform values in every pass) and a shadow map: the
     driver must not compile (and keep) a new copy of any pass per frame. Lavapipe does that

@@ -274,6 +274,38 @@ def test_scene_graph_composes_parent_transforms(renderer):
     assert xs.min() == 45 and xs.max() == 54 and ys.min() == 25 and ys.max() == 34
 
 
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+@pytest.mark.parametrize("lowered", [("record_capacity",), ("list_capacity",), ("record_capacity", "list_capacity")],
+                         ids=["records", "tile_list", "both"])
+def test_bins_overflowing_tiny_capacities_grow_and_rerun(request, monkeypatch, which, lowered):
+    """The fast variant of the next test: a few hundred tile-route triangles piled on one
+    corner, with the record and/or tile-list capacities lowered far below what they need.
+    The frame must report the overflow, grow what overflowed and re-run, and give exactly
+    the pixels of the frame rendered with room to spare (and of the reference)."""
+    renderer = request.getfixturevalue(which)
+    rng = np.random.default_rng(2)
+    n = 600
+    base = rng.uniform(0, 8, size=(n, 1, 2))
+    s = base + np.array([[0, 0], [20, 1], [3, 22]]) + rng.uniform(0, 1, size=(n, 3, 2))
+    x, y = 2 * s[..., 0] / 96 - 1, 1 - 2 * s[..., 1] / 96
+    z = np.repeat(rng.permutation(n)[:, None] / (n + 1) * 0.9 + 0.05, 3, axis=1)
+    tris = np.stack([x, y, z], -1)
+    scene, cam = soup_scene(tris), ndc_camera(96, 96)
+    retries = renderer.retries
+    want = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    assert renderer.retries == retries                      # the default capacities hold it
+    tiny = {"record_capacity": 16, "list_capacity": 64}
+    for name in ("record_capacity", "list_capacity", "clip_capacity", "chunk_triangles"):
+        monkeypatch.setattr(renderer, name, tiny[name] if name in lowered else getattr(renderer, name))
+    got = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    assert renderer.retries > retries
+    for name in lowered:
+        assert getattr(renderer, name) > tiny[name], name    # grew to what the frame needed
+    assert np.array_equal(got, want)
+    assert np.array_equal(got, rasterize(clip_of(tris), 96, 96).ids)
+
+
+@pytest.mark.slow
 def test_nothing_is_dropped_when_bins_overflow():
     """Tens of thousands of tile-route triangles piled on one corner overflow the initial
     record and tile-list capacities: the renderer must grow and re-run, not drop."""
@@ -291,6 +323,26 @@ def test_nothing_is_dropped_when_bins_overflow():
     assert np.array_equal(frame.triangle_id, ref.ids)
 
 
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_twenty_thousand_tiny_triangles_in_one_corner(request, which):
+    """The fast variant of the next test: the same pile (about 35 sub-pixel triangles per
+    pixel of a 24 x 24 corner, all on the one-per-thread route, fighting over the same
+    visibility-buffer words) at 1/50 of its size, on both visibility paths."""
+    renderer = request.getfixturevalue(which)
+    rng = np.random.default_rng(4)
+    n = 20_000
+    base = rng.uniform(0, 24, size=(n, 1, 2))
+    s = np.round((base + rng.uniform(0, 1.2, size=(n, 3, 2))) * 1024) / 1024
+    x, y = 2 * s[..., 0] / 128 - 1, 1 - 2 * s[..., 1] / 128
+    z = np.repeat((rng.permutation(n)[:, None] + 1) / (n + 2), 3, axis=1)
+    tris = np.stack([x, y, z], -1)
+    frame = renderer.render(soup_scene(tris), ndc_camera(128, 128), outputs=("triangle_id",))
+    ref = rasterize(clip_of(tris), 128, 128)
+    assert (ref.ids >= 0).sum() > 500
+    assert np.array_equal(frame.triangle_id, ref.ids)
+
+
+@pytest.mark.slow
 def test_a_million_tiny_triangles_in_one_corner(renderer):
     rng = np.random.default_rng(4)
     n = 1_000_000
@@ -553,6 +605,38 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
             assert frame.color_linear[y, x].tobytes() == frames[-1].color_linear[y, x].tobytes(), (x, y)
 
 
+@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+def test_clip_list_overflowing_a_tiny_capacity_grows_and_reruns(request, monkeypatch, which):
+    """The fast variant of the next test: two hundred triangles crossing the near plane,
+    with a clip list of 16 entries. The frame must report the overflow, grow the clip list
+    and re-run, and give exactly the pixels of the frame rendered with room to spare."""
+    renderer = request.getfixturevalue(which)
+    rng = np.random.default_rng(12)
+    n = 200
+    cam = wr.Camera.look_at(eye=(0, 0, 0), target=(0, 0, -1), fov_y=60, width=64, height=64, near=0.5, far=50)
+    a = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]            # in front
+    b = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]
+    c = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(0.5, 2, n)]          # behind the eye
+    tris = np.stack([a, b, c], 1)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(tris.reshape(-1, 3), np.arange(3 * n).reshape(-1, 3)),
+              material=wr.Material(double_sided=True))
+    retries = renderer.retries
+    want = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    assert renderer.retries == retries
+    for name in ("record_capacity", "list_capacity", "chunk_triangles"):
+        monkeypatch.setattr(renderer, name, getattr(renderer, name))     # restored after the test
+    monkeypatch.setattr(renderer, "clip_capacity", 16)
+    got = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
+    assert renderer.retries > retries and renderer.clip_capacity > 16
+    assert np.array_equal(got, want)
+    assert (got >= 0).all() and len(np.unique(got)) > 50
+    p = np.c_[tris.reshape(-1, 3), np.ones(3 * n)] @ (cam.projection_matrix @ cam.view_matrix).T
+    ref = rasterize(p.reshape(n, 3, 4).astype(np.float32), 64, 64)
+    assert np.mean(got != ref.ids) < 0.01
+
+
+@pytest.mark.slow
 def test_clip_list_overflow_grows_and_reruns():
     """Thousands of triangles crossing the near plane overflow the initial clip list: the
     renderer must grow it and re-run, and the result must match the reference (float64
