@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One-stop set-up and entry point on Debian/Ubuntu:
 #   ./run.sh demo [OUT.png]   install what is missing, render the built-in demo scene
-#   ./run.sh test [ARGS...]   install what is missing, run the test suite (pytest ARGS)
+#   ./run.sh test [ARGS...]   install what is missing, run the test suite on every core (pytest ARGS;
+#                             --slow adds the slow tests, -n 0 runs in one process)
 #   ./run.sh bench [ARGS...]  install what is missing, run the benchmark (benchmarks/bench.py ARGS;
 #                             --help lists them)
 # It installs the Vulkan CPU driver (apt: mesa-vulkan-drivers) and python3-venv when absent,
@@ -34,7 +35,7 @@ cmd="${1:-demo}"
 shift || true
 case "$cmd" in
   demo)  exec .venv/bin/wgraster render -o "${1:-demo.png}" ;;
-  test)  exec .venv/bin/python -m pytest -q "$@" ;;
+  test)  exec .venv/bin/python -m pytest -q -n auto "$@" ;;
   bench) exec .venv/bin/python benchmarks/bench.py "$@" ;;
   *) echo "usage: ./run.sh demo [OUT.png] | test [PYTEST ARGS] | bench [ARGS]" >&2; exit 2 ;;
 esac
