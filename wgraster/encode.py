@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import layouts
 from . import packing as pk
 from .camera import Camera
 from .clusters import cluster_bounds, similarity_scale
@@ -128,7 +129,7 @@ def encode_geometry(mn: MeshNodes, max_binding: int) -> tuple[Geometry, dict[str
     faces = np.zeros((nt, 3), np.uint32)
     vinst = np.zeros(nv, np.uint32)
     uvs = np.zeros((nv, 2), np.float32)
-    rows, sources = [np.zeros((0, 4), np.uint32)], [np.zeros((0, 8), np.float32)]
+    rows, sources = [np.zeros((0, 4), np.uint32)], [np.zeros(0, layouts.TessVertex)]
     v, g, src = 0, plain_v, 0
     for i, (n, lv) in enumerate(zip(nodes, levels, strict=True)):
         m = n.mesh
@@ -138,7 +139,10 @@ def encode_geometry(mn: MeshNodes, max_binding: int) -> tuple[Geometry, dict[str
                 raise ValueError(f"node {n.name or '?'}: geometric displacement needs the mesh's uvs")
             r, f = tessellate(m.faces, lv, src, g)
             rows.append(r)
-            sources.append(np.concatenate([m.positions, m.uvs[:, :1], m.normals, m.uvs[:, 1:]], 1))
+            source = np.zeros(k, layouts.TessVertex)
+            source["p"] = np.concatenate([m.positions, m.uvs[:, :1]], 1)
+            source["n"] = np.concatenate([m.normals, m.uvs[:, 1:]], 1)
+            sources.append(source)
             faces[offsets[i]:offsets[i + 1]] = f
             vinst[g:g + len(r)] = i
             g += len(r)
@@ -154,8 +158,8 @@ def encode_geometry(mn: MeshNodes, max_binding: int) -> tuple[Geometry, dict[str
         v += k
     node_of = np.repeat([-1 if lv else i for i, lv in enumerate(levels)], counts)
     arrays = {"positions": pos, "normals": nrm, "faces": faces, "vert_instance": vinst, "uvs": uvs,
-              "tess_rows": np.concatenate(rows), "tess_source": np.concatenate(sources).astype(np.float32),
-              "tess_params": np.array([plain_v, gen_v, 0, 0], np.uint32),
+              "tess_rows": np.concatenate(rows), "tess_source": np.concatenate(sources),
+              "tess_params": np.array([(plain_v, gen_v, 0, 0)], layouts.TessParams),
               "clusters": cluster_bounds(pos[:, :3], faces, node_of)}
     return Geometry(nv, nt, gen_v), arrays
 

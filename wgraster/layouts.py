@@ -1,5 +1,5 @@
 """One source for the host side of the shaders' data: a numpy structured dtype per WGSL struct
-of ``shared/types.wgsl`` and ``shared/outputs.wgsl`` (named as in WGSL, fields in WGSL order
+of ``shared/types.wgsl``, ``shared/outputs.wgsl`` and ``tessellate.wgsl`` (named as in WGSL, fields in WGSL order
 with their WGSL byte offsets, itemsize the WGSL struct size), the byte sizes derived from
 them, and host copies of the WGSL constants the host reads or writes.
 
@@ -200,12 +200,29 @@ FewBlock = struct(
     ("pixels", U32, 20),
 )
 
+# ---- tessellate.wgsl ------------------------------------------------------------------------
+
+TessVertex = struct(
+    32,
+    ("p", VEC4F, 0),
+    ("n", VEC4F, 16),
+)
+
+TessParams = struct(
+    16,
+    ("first_generated", U32, 0),
+    ("count", U32, 4),
+    ("_pad0", U32, 8),
+    ("_pad1", U32, 12),
+)
+
 # Every struct above by its WGSL name, and the file that declares it.
 STRUCTS: dict[str, tuple[str, np.dtype]] = {
     **{name: ("shared/types.wgsl", globals()[name])
        for name in ("Frame", "ClipEntry", "Chunk", "Instance", "Lit", "Material", "TextureInfo", "Light",
                     "ViewRays", "ShadowView", "Cluster", "RasterTri")},
     **{name: ("shared/outputs.wgsl", globals()[name]) for name in ("CoherentBlock", "FewBlock")},
+    **{name: ("tessellate.wgsl", globals()[name]) for name in ("TessVertex", "TessParams")},
 }
 
 # ---- host copies of WGSL constants (shared/types.wgsl) --------------------------------------

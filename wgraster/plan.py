@@ -1,6 +1,6 @@
 """The frame plan: the ordered list of buffer clears, copies and compute dispatches of one frame.
 
-The plan only names passes, buffers and sizes; ``renderer.py`` executes it. Reading this
+The plan only names passes, buffers and sizes; ``executor.py`` runs it. Reading this
 file top to bottom is reading the pipeline:
 
     [tessellate] -> [transform] -> [per shadow map: raster (depth only)] ->
