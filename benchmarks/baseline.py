@@ -1,180 +1,366 @@
-"""The benchmark's baseline: the scene drawn by a plain wgpu render pipeline.
+"""The benchmark's baseline: the scene drawn the way a speed-minded wgpu user would draw it.
 
-A vertex + fragment shader with a hardware depth test (depth32float) and the Phong model of
-wgraster's shared ``lighting.wgsl`` (the very same WGSL, included verbatim), with the same
-matrices, lights and materials packed by ``wgraster.packing``; shadow maps drawn by
-depth-only passes into the layers of a depth texture, read by wgraster's own shadow lookup
-(``shared/shadow.wgsl``) through this file's ``shadow_texel``. Not a script of its own:
-``benchmarks/bench.py`` and ``benchmarks/floor.py`` measure it.
+A lean render pipeline for wgraster's Phong image: position and normal as vertex attributes,
+per-draw constants (model and normal matrices, the material's premultiplied terms) in a small
+uniform bound at a dynamic offset per node, the frame's constants (camera, ambient light, the
+scene's lights) in another, and the Phong terms inline in a fragment shader generated for the
+scene's set of lights (one unrolled block per light, as wgraster compiles its passes for
+``LIGHT_COUNT``). sRGB is encoded by the ``rgba8unorm-srgb`` target, depth tested by a
+depth32float ``less`` attachment, back faces culled per material, and a third attachment
+(r32sint) gets each fragment's triangle (``@builtin(primitive_index)``, offset by the node's
+first triangle). Shadow maps are drawn by a depth-only pass per map into the layers of one
+depth texture and filtered in the fragment shader by hardware comparisons
+(``textureSampleCompareLevel``), with wgraster's light cameras (``wgraster.shadows``) and its
+lookup offsets. Not a script of its own: ``benchmarks/bench.py`` and ``benchmarks/floor.py``
+measure it.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import wgpu
 
-from wgraster import packing as pk
 from wgraster.camera import Camera
-from wgraster.encode import lighting_defines
-from wgraster.scene import Material, Scene
-from wgraster.shaders import override_constants, preprocess_source
+from wgraster.packing import columns
+from wgraster.scene import (
+    AmbientLight,
+    DirectionalLight,
+    Light,
+    Material,
+    PointLight,
+    Scene,
+    SpotLight,
+    direct_lights,
+)
 from wgraster.shadows import ShadowView, shadow_views
 
+FEATURE = "primitive-index"        # the fragment's triangle: @builtin(primitive_index)
+DRAW_STRIDE = 256                  # bytes per node's draw constants (the dynamic-offset alignment)
+DRAW_BYTES = 176                   # struct Draw
+LIGHT_BYTES = 144                  # struct Light
+FRAME_HEAD_BYTES = 96              # struct FrameConstants up to its lights
 _MAP_READ = wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST
 
-_RENDER_WGSL = """
-#import types
-#import color
-#import fixed
-#import shadow
-#import texture
-#import surface
-#import lighting
-
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> instances: array<Instance>;
-@group(0) @binding(2) var<storage, read> materials: array<Material>;
-@group(0) @binding(3) var<uniform> lights: array<Light, MAX_LIGHTS>;
-// declared for the shared lighting code; with SHADOWS the shadow views and the shadow maps
-// as layers of a depth texture are bound, the others never are
-@group(1) @binding(0) var<storage, read> shadow_views: array<ShadowView>;
-@group(1) @binding(1) var shadow_depth: texture_depth_2d_array;
-@group(1) @binding(2) var<storage, read> textures: array<TextureInfo>;
-@group(1) @binding(3) var<storage, read> texels: array<vec4f>;
-
-// The stored key of shadow-map texel t (clamped by shared/shadow.wgsl) of view v: the maps
-// are the layers of a depth texture (1.0 where nothing was drawn, which no receiver in the
-// light's view is behind), all of one size, and map.x is the view's layer.
-fn shadow_texel(v: ShadowView, t: vec2i) -> u32 {
-    return depth_key(textureLoad(shadow_depth, t, i32(v.map.x), 0));
+_STRUCTS = """
+struct Draw {
+    model: mat4x4f,
+    normal_matrix: mat3x3f,
+    k_a: vec3f,             // ka * color
+    first_triangle: u32,    // the node's first triangle among all nodes' (the id attachment's)
+    k_d: vec3f,             // kd * color
+    shininess: f32,
+    k_s: vec3f,             // ks * specular
+    emission: vec3f,
 }
 
-struct Varyings {
-    @builtin(position) clip: vec4f,
-    @location(0) world: vec3f,
-    @location(1) normal: vec3f,
-    @location(2) @interpolate(flat) material: u32,
-}
-
-// As transform.wgsl (model -> world, normal matrix, unit world normal) and setup (world -> clip).
-@vertex
-fn vs_main(@location(0) pos: vec3f, @location(1) nrm: vec3f, @location(2) inst_index: u32) -> Varyings {
-    let inst = instances[inst_index];
-    let w = inst.model * vec4f(pos, 1.0);
-    let n = (inst.normal_matrix * vec4f(nrm, 0.0)).xyz;
-    let len = length(n);
-    var out: Varyings;
-    out.clip = frame.view_proj * vec4f(w.xyz, 1.0);
-    out.world = w.xyz;
-    out.normal = select(vec3f(0.0), n / len, len > 0.0);
-    out.material = inst.material;
-    return out;
-}
-
-// As shade.wgsl's Phong branch: interpolated normal, renormalized, flipped on the visible back
-// face of a double-sided material, lit by illuminate(), encoded to sRGB.
-@fragment
-fn fs_main(v: Varyings, @builtin(front_facing) front: bool) -> @location(0) vec4f {
-    let m = materials[v.material];
-    let sgn = select(1.0, -1.0, m.double_sided != 0u && !front);
-    let n = normalize(v.normal) * sgn;
-    return vec4f(linear_to_srgb(illuminate(m.lit, v.world, n, v.world, n)), 1.0);
+struct Light {
+    position: vec4f,        // point and spot lights
+    direction: vec4f,       // towards the light for a directional one; a spot light's axis
+    color: vec4f,           // colour * intensity
+    cone: vec4f,            // spot: cos(inner angle), cos(outer angle), exponent
+    shadow: vec4f,          // texel size (per unit of clip w for a perspective map), normal
+                            // offset, light offset (texels)
+    shadow_view_proj: mat4x4f,
 }
 """
 
-# The shadow maps' pass: depth only (no fragment shader), both faces, into one layer each.
-_SHADOW_WGSL = """
-#import types
-
+# The shadow maps' pass: depth only (no fragment shader), both faces, a map per layer.
+_SHADOW_WGSL = _STRUCTS + """
 @group(0) @binding(0) var<uniform> light_view_proj: mat4x4f;
-@group(0) @binding(1) var<storage, read> instances: array<Instance>;
+@group(0) @binding(1) var<uniform> draw: Draw;
 
 @vertex
-fn vs_shadow(@location(0) pos: vec3f, @location(2) inst_index: u32) -> @builtin(position) vec4f {
-    return light_view_proj * vec4f((instances[inst_index].model * vec4f(pos, 1.0)).xyz, 1.0);
+fn vs_shadow(@location(0) pos: vec3f) -> @builtin(position) vec4f {
+    return light_view_proj * vec4f((draw.model * vec4f(pos, 1.0)).xyz, 1.0);
 }
 """
 
-
-# positions, normals (float32x3) and the instance index (uint32) per vertex
-_VERTEX_BUFFERS = [
+_VERTEX_BUFFERS = [   # positions, normals (model space)
     {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]},
     {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 1}]},
-    {"array_stride": 4, "attributes": [{"format": "uint32", "offset": 0, "shader_location": 2}]},
 ]
+
+
+class Images(NamedTuple):
+    """One baseline frame: sRGB colour (H, W, 4) uint8, NDC depth (H, W) float32 (1.0 where
+    nothing was drawn) and the triangle (H, W) int32, an index over every node's triangles in
+    scene order (-1 where nothing was drawn; ``RenderPipelineBaseline.split_ids`` maps it to
+    wgraster's triangle and instance ids)."""
+
+    color: np.ndarray
+    depth: np.ndarray
+    ids: np.ndarray
+
+
+def baseline_device(adapter: wgpu.GPUAdapter) -> wgpu.GPUDevice:
+    """A device of ``adapter`` with what the baseline needs (``FEATURE``): wgraster's own
+    device does not ask for it."""
+    if FEATURE not in adapter.features:
+        raise ValueError(f"the render-pipeline baseline needs the adapter feature {FEATURE!r}")
+    return adapter.request_device_sync(label="lean render pipeline", required_features=[FEATURE])
 
 
 def _align(n: int, a: int) -> int:
     return -(-n // a) * a
 
 
-class RenderPipelineBaseline:
-    """The scene drawn by a plain wgpu render pipeline (rgba8unorm colour with the sRGB encode
-    of color.wgsl, depth32float with ``less``), colour and depth read back each frame.
+def _light_block(k: int, light: Light, layer: int | None) -> str:
+    """The fragment shader's term of direct light k (``frame.lights[k]``), for its kind; a
+    light with a shadow map (``layer``) is scaled by ``shadow_k``."""
+    f = f"frame.lights[{k}]"
+    if isinstance(light, DirectionalLight):
+        incident = f"        let l = {f}.direction.xyz;\n        var intensity = {f}.color.rgb;\n"
+    else:
+        incident = (f"        let to_light = {f}.position.xyz - p;\n"
+                    "        let dist = length(to_light);\n"
+                    "        let l = to_light / dist;\n"
+                    f"        var intensity = {f}.color.rgb;\n")
+        if light.falloff:
+            incident += "        intensity = intensity / (dist * dist);\n"
+    if isinstance(light, SpotLight):
+        incident += f"        let axis_cos = dot(-l, {f}.direction.xyz);\n"
+        if light.inner_angle == light.outer_angle:       # a hard cone (smoothstep needs distinct edges)
+            incident += f"        intensity = intensity * select(0.0, 1.0, axis_cos >= {f}.cone.y);\n"
+        else:
+            incident += f"        intensity = intensity * smoothstep({f}.cone.y, {f}.cone.x, axis_cos);\n"
+        if light.exponent != 0:
+            incident += f"        intensity = intensity * pow(max(axis_cos, 0.0), {f}.cone.z);\n"
+    vis = "" if layer is None else f" * shadow_{k}(p, n, l, ndl)"
+    return ("    {\n" + incident +
+            "        let ndl = dot(n, l);\n"
+            "        if (ndl > 0.0) {\n"
+            "            let r = 2.0 * ndl * n - l;\n"
+            "            let spec = select(pow(max(dot(v, r), 0.0), draw.shininess), 1.0, draw.shininess == 0.0);\n"
+            f"            c += (draw.k_d * ndl + draw.k_s * spec) * intensity{vis};\n"
+            "        }\n"
+            "    }\n")
 
-    Implements the Phong shading mode only (the benchmark's scenes use nothing else); culling
-    follows each material's ``double_sided`` as in wgraster. Shadow maps, where the scene's
-    lights ask for them, are drawn first by a depth-only pass per map (both faces, the light
-    cameras of ``wgraster.shadows``) into the layers of one depth texture, which the same
-    shadow lookup as wgraster's reads (shared/shadow.wgsl, through this module's
-    ``shadow_texel``); all maps must then have one resolution.
+
+def _shadow_function(k: int, light: Light, view: ShadowView, layer: int) -> str:
+    """``shadow_k``: the fraction of light k reaching p, as wgraster's shadow lookup computes
+    it (shared/shadow.wgsl): p moved off the surface along its normal by the normal offset plus
+    half the PCF width times the slope, and towards the light by the light offset (texels), then
+    a PCF of ``pcf`` x ``pcf`` hardware depth comparisons around its texel."""
+    f = f"frame.lights[{k}]"
+    pcf = light.shadow.pcf
+    half = (pcf - 1) // 2
+    taps = " +\n        ".join(
+        f"textureSampleCompareLevel(shadow_maps, shadow_sampler, st, {layer}, z, vec2i({dx}, {dy}))"
+        for dy in range(-half, pcf - half) for dx in range(-half, pcf - half))
+    perspective = not view.camera.orthographic
+    texel = f"{f}.shadow.x * (vp * vec4f(p, 1.0)).w" if perspective else f"{f}.shadow.x"
+    behind = "    if (c.w <= 0.0) {\n        return 1.0;\n    }\n" if perspective else ""
+    # Only lights on the normal's side (ndl > 0) are looked up, so n is the geometric normal
+    # turned to the light that wgraster offsets along.
+    return (f"fn shadow_{k}(p: vec3f, n: vec3f, l: vec3f, ndl: f32) -> f32 {{\n"
+            f"    let vp = {f}.shadow_view_proj;\n"
+            f"    let texel = {texel};\n"
+            "    let slope = sqrt(max(0.0, 1.0 - ndl * ndl));\n"
+            f"    let q = p + n * (texel * ({f}.shadow.y + {0.5 * pcf} * slope)) + l * (texel * {f}.shadow.z);\n"
+            "    let c = vp * vec4f(q, 1.0);\n" + behind +
+            "    let ndc = c.xyz / c.w;\n"
+            "    if (any(abs(ndc.xy) > vec2f(1.0)) || ndc.z > 1.0) {\n"
+            "        return 1.0;   // outside the light's view: nothing there casts a shadow\n"
+            "    }\n"
+            "    let st = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);\n"
+            "    let z = max(ndc.z, 0.0);\n"
+            f"    return ({taps}) / {float(pcf * pcf)};\n"
+            "}\n")
+
+
+def render_source(lights: list[Light], views: list[ShadowView]) -> str:
+    """The WGSL of the main pass for the scene's direct lights (``direct_lights``) and their
+    shadow views (one each at most, in light order; view j in layer j of the maps)."""
+    layer = {v.light: j for j, v in enumerate(views)}
+    lights_field = f"    lights: array<Light, {len(lights)}>,\n" if lights else ""
+    shadows = ""
+    if views:
+        shadows = ("@group(0) @binding(2) var shadow_maps: texture_depth_2d_array;\n"
+                   "@group(0) @binding(3) var shadow_sampler: sampler_comparison;\n\n")
+        shadows += "\n".join(_shadow_function(k, lights[k], views[j], j) for k, j in layer.items())
+    blocks = "".join(_light_block(k, light, layer.get(k)) for k, light in enumerate(lights))
+    return ("enable primitive_index;\n" + _STRUCTS + f"""
+struct FrameConstants {{
+    view_proj: mat4x4f,
+    eye: vec4f,             // (eye, 1), or (-forward, 0) for a parallel camera
+    ambient: vec4f,
+{lights_field}}}
+
+@group(0) @binding(0) var<uniform> frame: FrameConstants;
+@group(0) @binding(1) var<uniform> draw: Draw;
+{shadows}
+struct Varyings {{
+    @builtin(position) clip: vec4f,
+    @location(0) world: vec3f,
+    @location(1) normal: vec3f,
+}}
+
+@vertex
+fn vs_main(@location(0) pos: vec3f, @location(1) nrm: vec3f) -> Varyings {{
+    let w = (draw.model * vec4f(pos, 1.0)).xyz;
+    var out: Varyings;
+    out.clip = frame.view_proj * vec4f(w, 1.0);
+    out.world = w;
+    out.normal = normalize(draw.normal_matrix * nrm);
+    return out;
+}}
+
+struct Fragment {{
+    @location(0) color: vec4f,
+    @location(1) triangle: i32,
+}}
+
+// I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i vis_i, as wgraster's Phong
+// shading. Back faces reach this stage only for double-sided materials (the others cull
+// them), and are lit from their own side.
+@fragment
+fn fs_main(in: Varyings, @builtin(front_facing) front: bool,
+           @builtin(primitive_index) prim: u32) -> Fragment {{
+    let n = normalize(in.normal) * select(-1.0, 1.0, front);
+    let p = in.world;
+    let v = normalize(frame.eye.xyz - frame.eye.w * p);
+    var c = draw.emission + draw.k_a * frame.ambient.rgb;
+{blocks}    return Fragment(vec4f(c, 1.0), i32(draw.first_triangle + prim));
+}}
+""")
+
+
+def _check(scene: Scene, views: list[ShadowView]) -> None:
+    """What the baseline draws: wgraster's Phong shading without surface detail, directional,
+    point and spot lights, shadow maps of one resolution and not of point lights."""
+    for m in (n.material for n in scene.nodes if n.mesh is not None):
+        if m.shading != "phong" or m.uses_textures or m.displacement is not None:
+            raise ValueError("the render-pipeline baseline draws Phong-shaded materials without "
+                             "textures, relief or displacement only")
+    for light in direct_lights(scene.lights):
+        if not isinstance(light, DirectionalLight | PointLight | SpotLight):
+            raise ValueError(f"the render-pipeline baseline has no {type(light).__name__}")
+        if isinstance(light, PointLight) and light.shadow is not None:
+            raise ValueError("the render-pipeline baseline has no point-light shadows")
+    if len({v.camera.width for v in views}) > 1:
+        raise ValueError("the render-pipeline baseline needs every shadow map at one resolution")
+
+
+def pack_draw(model: np.ndarray, material: Material, first_triangle: int) -> np.ndarray:
+    """struct Draw of one node, in ``DRAW_STRIDE`` bytes (float32 words)."""
+    words = np.zeros(DRAW_STRIDE // 4, np.float32)
+    words[0:16] = columns(model).ravel()
+    normal = np.linalg.inv(model[:3, :3]).T
+    for col in range(3):                              # mat3x3f: three vec4-aligned columns
+        words[16 + 4 * col: 19 + 4 * col] = normal[:, col]
+    color = np.asarray(material.color)
+    words[28:31] = material.ka * color
+    words[31:32] = np.array([first_triangle], np.uint32).view(np.float32)
+    words[32:35] = material.kd * color
+    words[35] = material.shininess
+    words[36:39] = material.ks * np.asarray(material.specular)
+    words[40:43] = material.emission
+    return words
+
+
+def frame_words(num_lights: int) -> int:
+    """The size of struct FrameConstants in 32-bit words (room for one light at least)."""
+    return (FRAME_HEAD_BYTES + LIGHT_BYTES * max(num_lights, 1)) // 4
+
+
+def pack_frame_constants(camera: Camera, lights: list[Light], views: list[ShadowView]) -> np.ndarray:
+    """struct FrameConstants (float32 words): the camera, the ambient light and the direct
+    lights of ``lights`` (every light of the scene) with their shadow views."""
+    direct = direct_lights(lights)
+    words = np.zeros(frame_words(len(direct)), np.float32)
+    words[0:16] = columns(camera.projection_matrix @ camera.view_matrix).ravel()
+    words[16:20] = (*(-camera.forward if camera.orthographic else camera.eye),
+                    0.0 if camera.orthographic else 1.0)
+    for a in lights:
+        if isinstance(a, AmbientLight):
+            words[20:23] += np.asarray(a.color) * a.intensity
+    view_of = {v.light: v for v in views}
+    for k, light in enumerate(direct):
+        rec = words[(FRAME_HEAD_BYTES + k * LIGHT_BYTES) // 4:][:LIGHT_BYTES // 4]
+        rec[8:11] = np.asarray(light.color) * light.intensity
+        if isinstance(light, DirectionalLight):
+            rec[4:7] = -np.asarray(light.direction)
+        else:
+            rec[0:3] = light.position
+        if isinstance(light, SpotLight):
+            rec[4:7] = light.direction
+            rec[12:15] = np.cos(np.radians(light.inner_angle)), np.cos(np.radians(light.outer_angle)), light.exponent
+        if k in view_of:
+            v = view_of[k]
+            rec[16:19] = v.texel, light.shadow.normal_offset, light.shadow.light_offset
+            rec[20:36] = columns(v.camera.projection_matrix @ v.camera.view_matrix).ravel()
+    return words
+
+
+class RenderPipelineBaseline:
+    """The scene drawn by a lean wgpu render pipeline (see the module's docstring); colour,
+    depth and triangle ids read back each frame.
+
+    ``device`` must have ``FEATURE`` (``baseline_device`` opens one). ``load`` uploads a
+    scene's geometry, materials and shadow views and compiles the pipeline for its lights;
+    ``render`` draws it through a camera.
     """
 
     def __init__(self, device: wgpu.GPUDevice):
+        if FEATURE not in device.features:
+            raise ValueError(f"the render-pipeline baseline needs a device with the {FEATURE!r} "
+                             "feature: open one with baseline_device(adapter)")
         self.device = device
         vertex, fragment = wgpu.ShaderStage.VERTEX, wgpu.ShaderStage.FRAGMENT
-        stages = vertex | fragment
-        entries = [{"binding": 0, "visibility": stages, "buffer": {"type": "uniform"}}]
-        entries += [{"binding": b, "visibility": stages, "buffer": {"type": "read-only-storage"}}
-                    for b in (1, 2)]
-        entries.append({"binding": 3, "visibility": stages, "buffer": {"type": "uniform"}})  # lights
-        self.group_layout = device.create_bind_group_layout(entries=entries)
-        self.shadow_group_layout = device.create_bind_group_layout(entries=[
-            {"binding": 0, "visibility": fragment, "buffer": {"type": "read-only-storage"}},
-            {"binding": 1, "visibility": fragment,
-             "texture": {"sample_type": "depth", "view_dimension": "2d-array"}}])
-        self.layouts = {False: device.create_pipeline_layout(bind_group_layouts=[self.group_layout]),
-                        True: device.create_pipeline_layout(
-                            bind_group_layouts=[self.group_layout, self.shadow_group_layout])}
-        self.view_group_layout = device.create_bind_group_layout(entries=[
-            {"binding": 0, "visibility": vertex, "buffer": {"type": "uniform"}},
-            {"binding": 1, "visibility": vertex, "buffer": {"type": "read-only-storage"}}])
-        module = device.create_shader_module(label="bench_shadow", code=preprocess_source(_SHADOW_WGSL))
+        draw_entry = {"binding": 1, "visibility": vertex | fragment,
+                      "buffer": {"type": "uniform", "has_dynamic_offset": True, "min_binding_size": DRAW_BYTES}}
+        self.shadow_layout = device.create_bind_group_layout(entries=[
+            {"binding": 0, "visibility": vertex,
+             "buffer": {"type": "uniform", "has_dynamic_offset": True, "min_binding_size": 64}},
+            {**draw_entry, "visibility": vertex}])
+        module = device.create_shader_module(label="baseline_shadow", code=_SHADOW_WGSL)
         self.shadow_pipeline = device.create_render_pipeline(
-            layout=device.create_pipeline_layout(bind_group_layouts=[self.view_group_layout]),
-            vertex={"module": module, "entry_point": "vs_shadow",
-                    "buffers": [_VERTEX_BUFFERS[0], _VERTEX_BUFFERS[2]]},   # no normals
+            layout=device.create_pipeline_layout(bind_group_layouts=[self.shadow_layout]),
+            vertex={"module": module, "entry_point": "vs_shadow", "buffers": _VERTEX_BUFFERS[:1]},
             primitive={"topology": "triangle-list", "cull_mode": "none"},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"})
-        # per set of lighting defines, as wgraster's own (light kinds, their count fixed when
-        # small, SHADOWS): pipeline per cull mode
-        self._variants: dict[frozenset[str], dict[str, wgpu.GPURenderPipeline]] = {}
-        self.pipelines: dict[str, wgpu.GPURenderPipeline] = {}
+        self._frame_entry = {"binding": 0, "visibility": vertex | fragment, "buffer": {"type": "uniform"}}
+        self._draw_entry = draw_entry
+        self.sampler = device.create_sampler(compare="less-equal", mag_filter="nearest", min_filter="nearest")
+        self._modules: dict[str, tuple] = {}
+        self._pipelines: dict[tuple[str, str, str], wgpu.GPURenderPipeline] = {}
         self._buffers: list[wgpu.GPUBuffer] = []
         self._size: tuple[int, int] | None = None
         self.shadow_texture: wgpu.GPUTexture | None = None
-        self.shadow_passes: list[tuple[wgpu.GPUTextureView, wgpu.GPUBindGroup]] = []
-        self.shadow_group: wgpu.GPUBindGroup | None = None
+        self.shadow_layers: list[wgpu.GPUTextureView] = []
+        self.tri_offsets = np.zeros(0, np.int64)
+        self.node_index = np.zeros(0, np.int64)
 
-    def _compile(self, defines: frozenset[str]) -> dict[str, wgpu.GPURenderPipeline]:
-        if defines not in self._variants:
-            module = self.device.create_shader_module(
-                label="bench_render", code=preprocess_source(_RENDER_WGSL, defines))
-            self._variants[defines] = {cull: self._pipeline(module, cull, override_constants(defines),
-                                                            "SHADOWS" in defines)
-                                       for cull in ("back", "none")}
-        return self._variants[defines]
+    def _compile(self, source: str, shadows: bool) -> tuple[wgpu.GPUBindGroupLayout, wgpu.GPUPipelineLayout,
+                                                          wgpu.GPUShaderModule]:
+        """The bind group layout, pipeline layout and module of one main-pass source."""
+        if source not in self._modules:
+            fragment = wgpu.ShaderStage.FRAGMENT
+            entries = [self._frame_entry, self._draw_entry]
+            if shadows:
+                entries += [{"binding": 2, "visibility": fragment,
+                             "texture": {"sample_type": "depth", "view_dimension": "2d-array"}},
+                            {"binding": 3, "visibility": fragment, "sampler": {"type": "comparison"}}]
+            layout = self.device.create_bind_group_layout(entries=entries)
+            self._modules[source] = (layout, self.device.create_pipeline_layout(bind_group_layouts=[layout]),
+                                     self.device.create_shader_module(label="baseline_render", code=source))
+        return self._modules[source]
 
-    def _pipeline(self, module, cull: str, constants: dict[str, float], shadows: bool) -> wgpu.GPURenderPipeline:
-        return self.device.create_render_pipeline(
-            layout=self.layouts[shadows],
-            vertex={"module": module, "entry_point": "vs_main", "buffers": _VERTEX_BUFFERS},
-            primitive={"topology": "triangle-list", "front_face": "ccw", "cull_mode": cull},
-            depth_stencil={"format": "depth32float", "depth_write_enabled": True,
-                           "depth_compare": "less"},
-            fragment={"module": module, "entry_point": "fs_main", "constants": constants,
-                      "targets": [{"format": "rgba8unorm"}]},
-        )
+    def _pipeline(self, source: str, cull: str, face: str) -> wgpu.GPURenderPipeline:
+        """The main pass's pipeline of one source for a cull mode and front face."""
+        key = source, cull, face
+        if key not in self._pipelines:
+            _, layout, module = self._modules[source]
+            self._pipelines[key] = self.device.create_render_pipeline(
+                layout=layout,
+                vertex={"module": module, "entry_point": "vs_main", "buffers": _VERTEX_BUFFERS},
+                primitive={"topology": "triangle-list", "front_face": face, "cull_mode": cull},
+                depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"},
+                fragment={"module": module, "entry_point": "fs_main",
+                          "targets": [{"format": "rgba8unorm-srgb"}, {"format": "r32sint"}]})
+        return self._pipelines[key]
 
     def _upload(self, data: np.ndarray, usage: int) -> wgpu.GPUBuffer:
         buf = self.device.create_buffer_with_data(data=np.ascontiguousarray(data), usage=usage)
@@ -182,145 +368,156 @@ class RenderPipelineBaseline:
         return buf
 
     def load(self, scene: Scene) -> None:
-        """Upload the scene's geometry, instances, materials, lights and shadow views (once
-        per scene: the light cameras depend on the scene's bounds only)."""
+        """Upload the scene's meshes (each once, however many nodes draw it), every node's
+        draw constants and its shadow views (once per scene: the light cameras depend on the
+        scene's bounds only), and compile the pipeline for its lights."""
         self.release()
-        views = shadow_views(scene)
-        if len({v.camera.width for v in views}) > 1:
-            raise ValueError("the benchmark's render pipeline needs every shadow map at one resolution")
-        defines = lighting_defines(scene.lights)
-        self.pipelines = self._compile(defines | {"SHADOWS"} if views else defines)
-        nodes = [n for n in scene.nodes if n.mesh is not None]
-        materials: list[Material] = []
-        mat_index: dict[int, int] = {}
-        for n in nodes:
-            if id(n.material) not in mat_index:
-                mat_index[id(n.material)] = len(materials)
-                materials.append(n.material)
-        starts = np.cumsum([0] + [len(n.mesh.positions) for n in nodes])
-        vertex = wgpu.BufferUsage.VERTEX
-        storage = wgpu.BufferUsage.STORAGE
-        self.vertex_buffers = [
-            self._upload(np.concatenate([n.mesh.positions for n in nodes]).astype(np.float32), vertex),
-            self._upload(np.concatenate([n.mesh.normals for n in nodes]).astype(np.float32), vertex),
-            self._upload(np.repeat(np.arange(len(nodes), dtype=np.uint32), np.diff(starts)), vertex),
-        ]
-        faces = [n.mesh.faces.astype(np.uint32) + np.uint32(s)
-                 for n, s in zip(nodes, starts[:-1], strict=True)]
-        indices = np.concatenate(faces)
-        self.index_buffer = self._upload(indices, wgpu.BufferUsage.INDEX)
-        self.index_count = indices.size
-        # Consecutive nodes with the same cull mode share one draw call.
-        self.draws: list[list] = []
-        first = 0
-        for n in nodes:
+        scene.validate()
+        self.views = shadow_views(scene)
+        _check(scene, self.views)
+        self.lights = list(scene.lights)
+        source = render_source(direct_lights(scene.lights), self.views)
+        layout = self._compile(source, bool(self.views))[0]
+        pairs = [(i, n) for i, n in enumerate(scene.nodes) if n.mesh is not None]
+        meshes: dict[int, tuple[int, int]] = {}             # id(mesh) -> first index, base vertex
+        positions, normals, faces = [], [], []
+        vertices = indices = 0
+        for _, n in pairs:
+            if id(n.mesh) not in meshes:
+                meshes[id(n.mesh)] = indices, vertices
+                positions.append(n.mesh.positions)
+                normals.append(n.mesh.normals)
+                faces.append(n.mesh.faces.ravel())
+                vertices += len(n.mesh.positions)
+                indices += n.mesh.faces.size
+        counts = [n.mesh.num_triangles for _, n in pairs]
+        self.tri_offsets = np.cumsum([0] + counts)
+        self.node_index = np.array([i for i, _ in pairs], np.int64)
+        draws = np.zeros((max(len(pairs), 1), DRAW_STRIDE // 4), np.float32)
+        self.draws = []
+        for k, (_, n) in enumerate(pairs):
+            model = n.world_transform()
+            draws[k] = pack_draw(model, n.material, int(self.tri_offsets[k]))
+            face = "cw" if np.linalg.det(model[:3, :3]) < 0 else "ccw"   # a mirroring transform
             cull = "none" if n.material.double_sided else "back"
-            count = 3 * n.mesh.num_triangles
-            if self.draws and self.draws[-1][0] == cull:
-                self.draws[-1][2] += count
-            else:
-                self.draws.append([cull, first, count])
-            first += count
-        tri_offsets = np.cumsum([0] + [n.mesh.num_triangles for n in nodes])[:-1].tolist()
-        instances = self._upload(pk.pack_instances(
-            [n.world_transform() for n in nodes], [mat_index[id(n.material)] for n in nodes], tri_offsets,
-            list(range(len(nodes))), [1] * len(nodes)), storage)
-        self.frame_buffer = self._upload(np.zeros(pk.FRAME_BYTES // 4, np.uint32),
-                                         wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
-        resources = [self.frame_buffer, instances,
-                     self._upload(pk.pack_materials(materials, {}), storage),
-                     self._upload(pk.pack_lights(scene.lights, views),
-                                  wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)]
-        self.bind_group = self.device.create_bind_group(layout=self.group_layout, entries=[
-            {"binding": i, "resource": {"buffer": b, "offset": 0, "size": b.size}}
-            for i, b in enumerate(resources)])
-        self._shadow_maps(views, instances)
+            first, base = meshes[id(n.mesh)]
+            self.draws.append((self._pipeline(source, cull, face), k * DRAW_STRIDE, first, 3 * counts[k], base))
+        if pairs:
+            vertex = wgpu.BufferUsage.VERTEX
+            self.vertex_buffers = [self._upload(np.concatenate(positions).astype(np.float32), vertex),
+                                   self._upload(np.concatenate(normals).astype(np.float32), vertex)]
+            self.index_buffer = self._upload(np.concatenate(faces).astype(np.uint32), wgpu.BufferUsage.INDEX)
+        uniform = wgpu.BufferUsage.UNIFORM
+        draw_buffer = self._upload(draws, uniform)
+        self.frame_buffer = self._upload(np.zeros(frame_words(len(direct_lights(self.lights))), np.float32),
+                                         uniform | wgpu.BufferUsage.COPY_DST)
+        entries = [{"binding": 0, "resource": {"buffer": self.frame_buffer, "offset": 0,
+                                               "size": self.frame_buffer.size}},
+                   {"binding": 1, "resource": {"buffer": draw_buffer, "offset": 0, "size": DRAW_BYTES}}]
+        if self.views:
+            entries += self._shadow_maps(draw_buffer)
+        self.bind_group = self.device.create_bind_group(layout=layout, entries=entries)
 
-    def _shadow_maps(self, views: list[ShadowView], instances: wgpu.GPUBuffer) -> None:
-        """The depth texture with one layer per shadow view, a bind group per view for its
-        pass, and the main pass's group 1 (the views and the texture)."""
-        if not views:
-            return
-        r = views[0].camera.width
+    def _shadow_maps(self, draw_buffer: wgpu.GPUBuffer) -> list[dict]:
+        """The depth texture with a layer per shadow view and each view's group for its pass;
+        returns the main pass's entries for the maps."""
+        r = self.views[0].camera.width
         self.shadow_texture = self.device.create_texture(
-            size=(r, r, len(views)), format="depth32float",
+            size=(r, r, len(self.views)), format="depth32float",
             usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.TEXTURE_BINDING)
-        for k, v in enumerate(views):
-            view_proj = pk.mat_cols(v.camera.projection_matrix @ v.camera.view_matrix)
-            matrix = self._upload(view_proj.astype(np.float32), wgpu.BufferUsage.UNIFORM)
-            group = self.device.create_bind_group(layout=self.view_group_layout, entries=[
-                {"binding": 0, "resource": {"buffer": matrix, "offset": 0, "size": matrix.size}},
-                {"binding": 1, "resource": {"buffer": instances, "offset": 0, "size": instances.size}}])
-            layer = self.shadow_texture.create_view(dimension="2d", base_array_layer=k, array_layer_count=1)
-            self.shadow_passes.append((layer, group))
-        # here a view's map word holds its layer rather than its first texel (shadow_texel)
-        packed = self._upload(pk.pack_shadow_views(views, list(range(len(views)))), wgpu.BufferUsage.STORAGE)
-        self.shadow_group = self.device.create_bind_group(layout=self.shadow_group_layout, entries=[
-            {"binding": 0, "resource": {"buffer": packed, "offset": 0, "size": packed.size}},
-            {"binding": 1, "resource": self.shadow_texture.create_view(dimension="2d-array")}])
+        matrices = np.zeros((len(self.views), DRAW_STRIDE // 4), np.float32)
+        for j, v in enumerate(self.views):
+            matrices[j, :16] = columns(v.camera.projection_matrix @ v.camera.view_matrix).ravel()
+            self.shadow_layers.append(self.shadow_texture.create_view(
+                dimension="2d", base_array_layer=j, array_layer_count=1))
+        matrix_buffer = self._upload(matrices, wgpu.BufferUsage.UNIFORM)
+        self.shadow_group = self.device.create_bind_group(layout=self.shadow_layout, entries=[
+            {"binding": 0, "resource": {"buffer": matrix_buffer, "offset": 0, "size": 64}},
+            {"binding": 1, "resource": {"buffer": draw_buffer, "offset": 0, "size": DRAW_BYTES}}])
+        return [{"binding": 2, "resource": self.shadow_texture.create_view(dimension="2d-array")},
+                {"binding": 3, "resource": self.sampler}]
 
     def _targets(self, width: int, height: int) -> None:
         if self._size == (width, height):
             return
         self._size = (width, height)
         usage = wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC
-        self.color = self.device.create_texture(size=(width, height, 1), format="rgba8unorm", usage=usage)
-        self.depth = self.device.create_texture(size=(width, height, 1), format="depth32float", usage=usage)
-        self.views = (self.color.create_view(), self.depth.create_view())
+        self.targets = [self.device.create_texture(size=(width, height, 1), format=f, usage=usage)
+                        for f in ("rgba8unorm-srgb", "depth32float", "r32sint")]
+        self.attachments = [t.create_view() for t in self.targets]
         self.row_bytes = _align(width * 4, 256)
-        self.staging = self.device.create_buffer(size=2 * self.row_bytes * height, usage=_MAP_READ)
+        self.staging = self.device.create_buffer(size=3 * self.row_bytes * height, usage=_MAP_READ)
 
-    def _bind_geometry(self, rp: wgpu.GPURenderPassEncoder, buffers: list[wgpu.GPUBuffer]) -> None:
-        for slot, buf in enumerate(buffers):
-            rp.set_vertex_buffer(slot, buf)
+    def _draw(self, rp: wgpu.GPURenderPassEncoder, main: bool, group: wgpu.GPUBindGroup,
+              offsets: list[int]) -> None:
+        """Every node's draw: with its own pipeline in the main pass, else (the shadow pass:
+        one pipeline, set already) positions only."""
+        rp.set_vertex_buffer(0, self.vertex_buffers[0])
+        if main:
+            rp.set_vertex_buffer(1, self.vertex_buffers[1])
         rp.set_index_buffer(self.index_buffer, "uint32")
+        current = None
+        for pipeline, offset, first, count, base in self.draws:
+            if main and pipeline is not current:
+                rp.set_pipeline(pipeline)
+                current = pipeline
+            rp.set_bind_group(0, group, [*offsets, offset])
+            rp.draw_indexed(count, 1, first, base)
 
-    def render(self, scene: Scene, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
-        """Draw the loaded scene (its shadow maps first); returns colour (H, W, 4) uint8 and
-        NDC depth (H, W) float32 (1.0 where nothing was drawn)."""
+    def render(self, scene: Scene, camera: Camera) -> Images:
+        """Draw the loaded scene (``scene`` supplies the background; its shadow maps first)
+        through ``camera`` and read back its images."""
         w, h = camera.width, camera.height
         self._targets(w, h)
         dev = self.device
-        dev.queue.write_buffer(self.frame_buffer, 0, pk.pack_frame(camera, scene.lights,
-                                                                   scene.background, 0, 0, 0, 0))
+        dev.queue.write_buffer(self.frame_buffer, 0, pack_frame_constants(camera, self.lights, self.views))
         enc = dev.create_command_encoder()
-        for layer, group in self.shadow_passes:
-            sp = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
-                "view": layer, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
-            sp.set_pipeline(self.shadow_pipeline)
-            sp.set_bind_group(0, group)
-            self._bind_geometry(sp, [self.vertex_buffers[0], self.vertex_buffers[2]])
-            sp.draw_indexed(self.index_count)
-            sp.end()
+        if self.draws:
+            for j, layer in enumerate(self.shadow_layers):
+                sp = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
+                    "view": layer, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
+                sp.set_pipeline(self.shadow_pipeline)
+                self._draw(sp, False, self.shadow_group, [j * DRAW_STRIDE])
+                sp.end()
+        bg = np.asarray(scene.background, dtype=np.float64)
+        linear = np.where(bg[:3] <= 0.04045, bg[:3] / 12.92, ((bg[:3] + 0.055) / 1.055) ** 2.4)  # the target encodes
         rp = enc.begin_render_pass(
-            color_attachments=[{"view": self.views[0], "clear_value": scene.background,
+            color_attachments=[{"view": self.attachments[0], "clear_value": (*linear, bg[3]),
+                                "load_op": "clear", "store_op": "store"},
+                               {"view": self.attachments[2], "clear_value": (-1, 0, 0, 0),
                                 "load_op": "clear", "store_op": "store"}],
-            depth_stencil_attachment={"view": self.views[1], "depth_clear_value": 1.0,
+            depth_stencil_attachment={"view": self.attachments[1], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"})
-        rp.set_bind_group(0, self.bind_group)
-        if self.shadow_group is not None:
-            rp.set_bind_group(1, self.shadow_group)
-        self._bind_geometry(rp, self.vertex_buffers)
-        for cull, first, count in self.draws:
-            rp.set_pipeline(self.pipelines[cull])
-            rp.draw_indexed(count, 1, first)
+        if self.draws:
+            self._draw(rp, True, self.bind_group, [])
         rp.end()
-        half = self.row_bytes * h
-        for k, tex in enumerate((self.color, self.depth)):
+        size = self.row_bytes * h
+        for k, tex in enumerate(self.targets):
             enc.copy_texture_to_buffer(
                 {"texture": tex, "mip_level": 0, "origin": (0, 0, 0)},
-                {"buffer": self.staging, "offset": k * half, "bytes_per_row": self.row_bytes,
+                {"buffer": self.staging, "offset": k * size, "bytes_per_row": self.row_bytes,
                  "rows_per_image": h}, (w, h, 1))
         dev.queue.submit([enc.finish()])
         self.staging.map_sync(wgpu.MapMode.READ)
         try:    # one copy per output out of the mapped staging buffer, as wgraster's reads
             raw = np.frombuffer(self.staging.read_mapped(copy=False), np.uint8)
-            rows = raw.reshape(2, h, self.row_bytes)[:, :, : 4 * w]
+            rows = raw.reshape(3, h, self.row_bytes)[:, :, : 4 * w]
             color = rows[0].reshape(h, w, 4).copy()
             depth = rows[1].copy().view(np.float32).reshape(h, w)
+            ids = rows[2].copy().view(np.int32).reshape(h, w)
         finally:
             self.staging.unmap()
-        return color, depth
+        return Images(color, depth, ids)
+
+    def split_ids(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """wgraster's ``triangle_id`` (index into the node's mesh faces) and ``instance_id``
+        (index of the node in ``Scene.nodes``) of the loaded scene's global triangle ids
+        (-1 for both where ``ids`` is -1)."""
+        hit = ids >= 0
+        k = np.searchsorted(self.tri_offsets, np.where(hit, ids, 0), side="right") - 1
+        triangle = np.where(hit, ids - self.tri_offsets[k], -1).astype(np.int32)
+        node = np.where(hit, self.node_index[np.minimum(k, len(self.node_index) - 1)], -1).astype(np.int32)
+        return triangle, node
 
     def release(self) -> None:
         """Free the scene's buffers and shadow maps (targets are kept for the next scene of the
@@ -330,5 +527,4 @@ class RenderPipelineBaseline:
         self._buffers.clear()
         if self.shadow_texture is not None:
             self.shadow_texture.destroy()
-        self.shadow_texture, self.shadow_passes, self.shadow_group = None, [], None
-
+        self.shadow_texture, self.shadow_layers, self.draws = None, [], []

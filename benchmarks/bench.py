@@ -1,12 +1,13 @@
-"""Benchmark: wgraster's compute pipeline against a plain wgpu render pipeline.
+"""Benchmark: wgraster's compute pipeline against a lean wgpu render pipeline.
 
-Both draw the same scene on the same device in the same run: the render pipeline
-(``baseline.py`` here) is a vertex + fragment shader with a hardware depth test (depth32float)
-and the Phong model of wgraster's shared ``lighting.wgsl`` (the very same WGSL, included
-verbatim), with the same matrices, lights and materials packed by ``wgraster.packing``; the
-scenes are ``scenes.py``'s. Each frame of either renderer includes the readback of colour and
-depth into numpy arrays. Warm-up frames are excluded; the frames of the two renderers are
-interleaved so that load from other processes hits both alike.
+Both draw the same scene on the same adapter in the same run: the render pipeline
+(``baseline.py`` here, "lean RP") is what a speed-minded wgpu user would write for the same
+image (vertex attributes, constants in small uniforms, the Phong terms of the scene's lights
+inline in a generated fragment shader, sRGB by the target format, hardware depth test and
+shadow-map comparisons); the scenes are ``scenes.py``'s, each also with every material
+double-sided (``-ds`` rows). Each frame of either renderer includes the readback of colour,
+depth and triangle ids into numpy arrays. Warm-up frames are excluded; the frames of the two
+renderers are interleaved so that load from other processes hits both alike.
 
     python benchmarks/bench.py [--quick] [--scenes NAME ...] [--sizes WxH ...] [...]
 
@@ -36,8 +37,17 @@ from wgraster.renderer import Renderer
 from wgraster.scene import Scene
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))     # the other benchmark scripts
-from baseline import RenderPipelineBaseline  # noqa: E402
-from scenes import SCENES, framing_camera, icosphere_scene, num_triangles, shadow_scene  # noqa: E402
+from baseline import RenderPipelineBaseline, baseline_device  # noqa: E402
+from scenes import (  # noqa: E402
+    SCAN_PACKAGE,
+    SCENES,
+    double_sided,
+    framing_camera,
+    icosphere_scene,
+    num_triangles,
+    scan_path,
+    shadow_scene,
+)
 
 Size = tuple[int, int]
 DEFAULT_SIZES: list[Size] = [(512, 512), (1920, 1080)]
@@ -45,9 +55,13 @@ QUICK_SIZES: list[Size] = [(256, 256)]
 QUICK_SCENES = ["ico2", "ico4", "overdraw"]
 SWEEP_SUBDIVISIONS = (2, 4, 5, 6, 7, 8)
 SWEEP_SIZES: list[Size] = [(256, 256), (512, 512), (1024, 1024), (1920, 1080)]
-LEGEND = ("ratio = wgraster / render pipeline; Mtri/s and Mpix/s are wgraster's; mask diff = pixels "
+OUTPUTS = ("color", "depth", "triangle_id", "instance_id")    # wgraster's; the two ids are one buffer
+SIDES = {"single": (False,), "double": (True,), "both": (False, True)}
+DOUBLE_SIDED = "-ds"    # the row-name suffix of a scene with every material double-sided
+LEGEND = ("ratio = wgraster / lean RP; Mtri/s and Mpix/s are wgraster's; mask diff = pixels "
           "covered by exactly one renderer; colour diff = mean |RGB difference| (0..255) where both "
-          "cover.")
+          f"cover; id diff = pixels both cover with different triangles; NAME{DOUBLE_SIDED}: every "
+          "material double-sided (no culling in either renderer; none for scenes that are so already).")
 
 
 # -- measuring ---------------------------------------------------------------------------------
@@ -78,6 +92,7 @@ class Row:
     coverage: float                 # fraction of pixels wgraster hit
     mask_diff: float                # fraction of pixels hit by exactly one renderer
     color_diff: float               # mean |RGB difference| (0..255) where both hit
+    id_diff: float                  # fraction of the pixels both hit that show different triangles
     gpu_bytes: int                  # Renderer.gpu_bytes after the frames
     rss: list[int] = field(default_factory=list)  # RSS after each wgraster frame
 
@@ -91,15 +106,16 @@ TRANSFORM_AFTER_CHANGE = "transform (scene changed)"    # per-pass column: not i
 
 def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, scene: Scene,
             size: Size, frames: int, warmup: int) -> Row:
-    """Median frame times of both renderers on one scene and size, and their agreement."""
+    """Median frame times of both renderers on one scene (loaded into ``baseline``) and size,
+    and their agreement."""
     camera = framing_camera(scene, *size)
     wg_times, rp_times, rss = [], [], []
     timings: list[dict[str, float]] = []
     for i in range(warmup + frames):
         t0 = time.perf_counter()
-        frame = renderer.render(scene, camera, outputs=("color", "depth"))
+        frame = renderer.render(scene, camera, outputs=OUTPUTS)
         t1 = time.perf_counter()
-        color, ndc_depth = baseline.render(scene, camera)
+        images = baseline.render(scene, camera)
         t2 = time.perf_counter()
         if i >= warmup:
             wg_times.append((t1 - t0) * 1e3)
@@ -107,27 +123,30 @@ def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, sce
             timings.append(frame.timings)
             rss.append(rss_bytes() or 0)
     hit_wg = np.isfinite(frame.depth)
-    hit_rp = ndc_depth < 1.0
+    hit_rp = images.depth < 1.0
     both = hit_wg & hit_rp
-    diff = np.abs(frame.color[..., :3].astype(np.int16) - color[..., :3].astype(np.int16))
+    diff = np.abs(frame.color[..., :3].astype(np.int16) - images.color[..., :3].astype(np.int16))
+    triangle, node = baseline.split_ids(images.ids)
+    other = both & ((triangle != frame.triangle_id) | (node != frame.instance_id))
     if renderer.info.adapter_type == "CPU":
         # timestamps do not bracket the work on lavapipe: one extra frame with every pass
         # submitted and waited for on its own gives the breakdown
-        timings = [renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings]
+        timings = [renderer.render(scene, camera, outputs=OUTPUTS, profile=True).timings]
     names = dict.fromkeys(name for t in timings for name in t)
     passes = {k: statistics.median(float(t.get(k, 0.0)) for t in timings) for k in names}
     # the frames above move nothing, so they skip transform; what it costs when a node moves
     renderer.invalidate()
-    moved = renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings
+    moved = renderer.render(scene, camera, outputs=OUTPUTS, profile=True).timings
     passes[TRANSFORM_AFTER_CHANGE] = moved.get("transform", 0.0)
     return Row(name, size, num_triangles(scene), statistics.median(wg_times),
                statistics.median(rp_times), passes, float(hit_wg.mean()), float(np.mean(hit_wg != hit_rp)),
-               float(diff[both].mean()) if both.any() else 0.0, renderer.gpu_bytes, rss)
+               float(diff[both].mean()) if both.any() else 0.0,
+               float(other.sum() / both.sum()) if both.any() else 0.0, renderer.gpu_bytes, rss)
 
 
 def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup: int) -> str:
     """What the shadow maps cost wgraster: the same scene with and without them (the main
-    table's ``shadows`` rows hold the scene with its maps against the render pipeline's)."""
+    table's ``shadows`` rows hold the scene with its maps against the lean RP's)."""
     body = []
     for size in sizes:
         ms = {}
@@ -137,12 +156,12 @@ def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup
             times = []
             for i in range(warmup + frames):
                 t0 = time.perf_counter()
-                renderer.render(scene, camera, outputs=("color", "depth"))
+                renderer.render(scene, camera, outputs=OUTPUTS)
                 if i >= warmup:
                     times.append((time.perf_counter() - t0) * 1e3)
             ms[shadows] = statistics.median(times)
             if shadows:
-                prof = renderer.render(scene, camera, outputs=("color", "depth"), profile=True).timings
+                prof = renderer.render(scene, camera, outputs=OUTPUTS, profile=True).timings
                 shadow_ms = sum(v for k, v in prof.items() if k.startswith(SHADOW_LABEL))
         body.append([_size(size), f"{ms[False]:.1f}", f"{ms[True]:.1f}", f"{ms[True] - ms[False]:.1f}",
                      f"{ms[True] / ms[False]:.2f}", f"{shadow_ms:.1f}"])
@@ -150,20 +169,31 @@ def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup
                            "shadow passes ms (profiled)"], body)
 
 
-def run_rows(renderer: Renderer, scenes: dict[str, Callable[[], Scene]], sizes: list[Size],
-             frames: int, warmup: int) -> list[Row]:
-    """Measure every scene at every size with one wgraster renderer and one baseline."""
-    baseline = RenderPipelineBaseline(renderer.device)
-    rows = []
-    for name, build in scenes.items():
+def variants(name: str, build: Callable[[], Scene], sides: tuple[bool, ...]):
+    """(row name, scene) of each of ``sides`` (False: as built, True: every material
+    double-sided), leaving out a double-sided copy of a scene that is double-sided already."""
+    for ds in sides:
         scene = build()
-        baseline.load(scene)
-        for size in sizes:
-            row = measure(renderer, baseline, name, scene, size, frames, warmup)
-            print(f"  {name} {size[0]}x{size[1]}: wgraster {row.wg_ms:.1f} ms, "
-                  f"render pipeline {row.rp_ms:.1f} ms", file=sys.stderr, flush=True)
-            rows.append(row)
-    baseline.release()
+        if not ds:
+            yield name, scene
+        elif not all(n.material.double_sided for n in scene.nodes if n.mesh is not None):
+            yield name + DOUBLE_SIDED, double_sided(scene)
+
+
+def run_rows(renderer: Renderer, baseline: RenderPipelineBaseline, scenes: dict[str, Callable[[], Scene]],
+             sizes: list[Size], frames: int, warmup: int, sides: tuple[bool, ...] = (False,)) -> list[Row]:
+    """Measure every scene (in each of ``sides``) at every size with one wgraster renderer
+    and one baseline."""
+    rows = []
+    for base, build in scenes.items():
+        for name, scene in variants(base, build, sides):
+            baseline.load(scene)
+            for size in sizes:
+                row = measure(renderer, baseline, name, scene, size, frames, warmup)
+                print(f"  {name} {size[0]}x{size[1]}: wgraster {row.wg_ms:.1f} ms, "
+                      f"lean RP {row.rp_ms:.1f} ms", file=sys.stderr, flush=True)
+                rows.append(row)
+            baseline.release()
     return rows
 
 
@@ -184,13 +214,13 @@ def _size(s: Size) -> str:
 def results_table(rows: list[Row]) -> str:
     """The main table: frame times, ratio, throughput and agreement."""
     return markdown_table(
-        ["scene", "size", "triangles", "wgraster ms", "render-pipeline ms", "ratio", "Mtri/s",
-         "Mpix/s", "coverage %", "mask diff %", "colour diff"],
+        ["scene", "size", "triangles", "wgraster ms", "lean RP ms", "ratio", "Mtri/s",
+         "Mpix/s", "coverage %", "mask diff %", "colour diff", "id diff %"],
         [[r.scene, _size(r.size), f"{r.triangles:,}", f"{r.wg_ms:.1f}", f"{r.rp_ms:.1f}",
           f"{r.ratio:.2f}", f"{r.triangles / r.wg_ms / 1e3:.2f}",
           f"{r.size[0] * r.size[1] / r.wg_ms / 1e3:.1f}", f"{100 * r.coverage:.1f}",
           f"{100 * r.mask_diff:.3f}",
-          f"{r.color_diff:.2f}"] for r in rows])
+          f"{r.color_diff:.2f}", f"{100 * r.id_diff:.3f}"] for r in rows])
 
 
 SHADOW_PASSES = "shadow maps"     # per-pass column: every pass of every shadow view, summed
@@ -253,7 +283,7 @@ def plot_sweep(rows: list[Row], path: str) -> bool:
         tris = [r.triangles for r in mine]
         ax.plot(tris, [r.wg_ms for r in mine], "o-", color=f"C{k}", label=f"wgraster {_size(size)}")
         ax.plot(tris, [r.rp_ms for r in mine], "s--", color=f"C{k}",
-                label=f"render pipeline {_size(size)}")
+                label=f"lean RP {_size(size)}")
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="median frame ms",
            title="icosphere sweep")
     ax.legend(fontsize=7)
@@ -294,7 +324,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sizes", nargs="+", type=parse_size, metavar="WxH",
                    help="image sizes (default 512x512 1920x1080)")
     p.add_argument("--scenes", nargs="+", choices=list(SCENES), metavar="NAME",
-                   help=f"subset of scenes: {', '.join(SCENES)} (default all)")
+                   help=f"subset of scenes: {', '.join(SCENES)} (default all; scan if {SCAN_PACKAGE} "
+                   "is installed)")
+    p.add_argument("--sides", choices=list(SIDES),
+                   help=f"single-sided materials as the scenes have them, every material double-sided "
+                   f"(rows NAME{DOUBLE_SIDED}), or both (default both; single with --quick)")
     p.add_argument("--frames", type=int, help="measured frames per row (default 5)")
     p.add_argument("--warmup", type=int, help="warm-up frames per row, not measured (default 2)")
     p.add_argument("--quick", action="store_true",
@@ -322,21 +356,30 @@ def main(argv: list[str] | None = None) -> int:
     warmup = args.warmup if args.warmup is not None else (1 if args.quick else 2)
     sizes = args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)
     names = args.scenes or (QUICK_SCENES if args.quick else list(SCENES))
+    sides = SIDES[args.sides or ("single" if args.quick else "both")]
     if frames < 1 or warmup < 0:
         print("benchmarks/bench.py: need --frames >= 1 and --warmup >= 0", file=sys.stderr)
         return 2
+    skipped = ""
+    if "scan" in names and scan_path() is None:
+        if args.scenes:
+            print(f"benchmarks/bench.py: the scan scene needs its mesh: pip install {SCAN_PACKAGE}", file=sys.stderr)
+            return 2
+        names = [n for n in names if n != "scan"]
+        skipped = f" (no scan row: pip install {SCAN_PACKAGE} ships its mesh)"
     renderer = Renderer(args.device)
+    baseline = RenderPipelineBaseline(baseline_device(renderer.device.adapter))
     print(machine_line(renderer))
     print(f"frames: median of {frames} after {warmup} warm-up; each frame = render + readback of "
-          "colour and depth\n")
+          f"colour, depth and triangle ids{skipped}\n")
     if not args.no_table:
-        rows = run_rows(renderer, {n: SCENES[n] for n in names}, sizes, frames, warmup)
+        rows = run_rows(renderer, baseline, {n: SCENES[n] for n in names}, sizes, frames, warmup, sides)
         print(results_table(rows))
         print(f"\n{LEGEND}")
         print("\nPer-pass medians from Frame.timings (ms; GPU timestamps where available):\n")
         print(passes_table(rows))
         if args.memory:
-            print("\nMemory (RSS includes the render-pipeline baseline's resources):\n")
+            print("\nMemory (RSS includes the lean RP's resources):\n")
             print(memory_table(rows))
     if args.shadows:
         print("\nCost of shadows (3 spheres + floor, directional + spot light, default 1024^2 maps):\n")
@@ -344,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.sweep:
         subdivisions = SWEEP_SUBDIVISIONS[:3] if args.quick else SWEEP_SUBDIVISIONS
         sweep = {f"ico{s}": (lambda s=s: icosphere_scene(s)) for s in subdivisions}
-        rows = run_rows(renderer, sweep, args.sizes or SWEEP_SIZES, frames, warmup)
+        rows = run_rows(renderer, baseline, sweep, args.sizes or SWEEP_SIZES, frames, warmup)
         print("\nSweep over icosphere subdivisions and resolutions:\n")
         print(results_table(rows))
         print(f"\n{LEGEND}")

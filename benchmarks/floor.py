@@ -1,10 +1,10 @@
 """How much of the render pipeline's frame the unavoidable passes alone take.
 
-For each scene and size: the render-pipeline baseline's frame, wgraster's frame, and three
+For each scene and size: the lean render pipeline's frame (``baseline.py``), wgraster's frame, and three
 of wgraster's costs measured without ``profile=True``'s per-pass waits: ``setup`` and
 ``shade`` as differences of prefixes of the frame's own command buffer (the steps up to and
 including the pass, minus the steps before it, each submitted whole and waited for once),
-and the readback of colour and depth alone (the GPU idle). ``shade`` + readback is what
+and the readback of colour, depth and triangle ids alone (the GPU idle). ``shade`` + readback is what
 any deferred design pays for the covered pixels' shading and the outputs; on dense meshes
 ``setup`` (every triangle fetched, snapped and written) joins it. Their ratios to the
 render pipeline's frame bound what the rest of the frame could ever win.
@@ -27,11 +27,9 @@ from wgraster.cli import parse_size
 from wgraster.plan import Dispatch, Step
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))     # the other benchmark scripts
-from baseline import RenderPipelineBaseline  # noqa: E402
-from bench import machine_line, markdown_table  # noqa: E402
+from baseline import RenderPipelineBaseline, baseline_device  # noqa: E402
+from bench import OUTPUTS, machine_line, markdown_table  # noqa: E402
 from scenes import SCENES, framing_camera  # noqa: E402
-
-OUTPUTS = ("color", "depth")
 
 
 class _Recorder:
@@ -74,13 +72,12 @@ def _pass_ms(renderer: Renderer, steps: list[Step], name: str) -> float:
     return sum(_submit(renderer, steps[:last + 1]) - _submit(renderer, steps[:first]) for first, last in runs)
 
 
-def measure(renderer: Renderer, recorder: _Recorder, name: str, size: tuple[int, int],
-            reps: int) -> dict[str, float]:
+def measure(renderer: Renderer, recorder: _Recorder, baseline: RenderPipelineBaseline, name: str,
+            size: tuple[int, int], reps: int) -> dict[str, float]:
     """Medians (ms) over ``reps`` interleaved repetitions: ``rp`` and ``frame`` (both
     renderers' frames), ``setup``, ``shade``, ``readback``."""
     scene = SCENES[name]()
     camera = framing_camera(scene, *size)
-    baseline = RenderPipelineBaseline(renderer.device)
     baseline.load(scene)
     try:
         baseline.render(scene, camera)
@@ -114,7 +111,7 @@ def row(name: str, size: tuple[int, int], m: dict[str, float]) -> list[str]:
     return [name, f"{size[0]}x{size[1]}", *ms, f"{floor / m['rp']:.2f}", f"{(floor + m['setup']) / m['rp']:.2f}"]
 
 
-HEADER = ["scene", "size", "render-pipeline ms", "wgraster ms", "ratio", "setup ms", "shade ms",
+HEADER = ["scene", "size", "lean RP ms", "wgraster ms", "ratio", "setup ms", "shade ms",
           "readback ms", "shade + readback, ratio", "+ setup, ratio"]
 
 
@@ -129,8 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--reps must be at least 1")
     with Renderer() as renderer:
         recorder = _Recorder(renderer)
+        baseline = RenderPipelineBaseline(baseline_device(renderer.device.adapter))
         print(machine_line(renderer) + "\n")
-        rows = [row(name, size, measure(renderer, recorder, name, size, args.reps))
+        rows = [row(name, size, measure(renderer, recorder, baseline, name, size, args.reps))
                 for size in args.sizes for name in args.scenes]
     print(markdown_table(HEADER, rows))
     return 0

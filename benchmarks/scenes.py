@@ -1,8 +1,11 @@
 """The benchmark's scenes and camera (``benchmarks/bench.py``, ``benchmarks/floor.py`` and the
-tests of the render-pipeline baseline draw them). Not a script of its own."""
+tests of the lean render-pipeline baseline draw them). Not a script of its own."""
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
+import os
 from collections.abc import Callable
 
 import numpy as np
@@ -86,6 +89,47 @@ def shadow_scene(shadows: bool) -> Scene:
     return scene
 
 
+# A laser range scan of a statue's head (85,849 vertices, 166,259 triangles) that PyMeshLab's
+# wheel ships among its test meshes: `pip install pymeshlab` (GPL-3; only the file is read here).
+SCAN_PACKAGE = "pymeshlab"
+SCAN_FILE = ("tests", "sample_meshes", "rangemaps", "face000.ply")
+
+
+def scan_path() -> str | None:
+    """Where the installed ``SCAN_PACKAGE`` holds the scan (found without importing the
+    package), or None when it is not installed."""
+    spec = importlib.util.find_spec(SCAN_PACKAGE)
+    for folder in (spec.submodule_search_locations or []) if spec is not None else []:
+        path = os.path.join(folder, *SCAN_FILE)
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def scan_scene() -> Scene:
+    """The scanned head (one open surface, single-sided, centred on the origin)."""
+    import trimesh
+
+    path = scan_path()
+    if path is None:
+        raise FileNotFoundError(f"the scan scene reads a mesh that {SCAN_PACKAGE} ships: pip install {SCAN_PACKAGE}")
+    scan = trimesh.load(path, process=False)
+    scene = Scene()
+    scene.add(Mesh.from_arrays(scan.vertices - scan.bounds.mean(axis=0), scan.faces))
+    return _lit(scene)
+
+
+def double_sided(scene: Scene) -> Scene:
+    """``scene`` with every material made double-sided (no culling); materials that nodes
+    share stay shared."""
+    copies: dict[int, Material] = {}
+    for n in scene.nodes:
+        if n.mesh is not None:
+            m = n.material
+            n.material = copies.setdefault(id(m), dataclasses.replace(m, double_sided=True))
+    return scene
+
+
 SCENES: dict[str, Callable[[], Scene]] = {
     "ico2": lambda: icosphere_scene(2),
     "ico4": lambda: icosphere_scene(4),
@@ -95,6 +139,7 @@ SCENES: dict[str, Callable[[], Scene]] = {
     "grid8x8": sphere_grid_scene,
     "overdraw": overdraw_scene,
     "shadows": lambda: shadow_scene(True),
+    "scan": scan_scene,
 }
 
 

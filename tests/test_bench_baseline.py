@@ -1,5 +1,8 @@
-"""The benchmark's render-pipeline baseline draws what wgraster draws, shadows included, so
-that the ratios compare the same image."""
+"""The benchmark's lean render pipeline (benchmarks/baseline.py) draws what wgraster draws:
+the same pixels, the same triangles in them, colours within a level or two (the rasterizer
+interpolates normals and positions where wgraster intersects the view ray with the triangle,
+and the sRGB target rounds its own way), shadows included, so that the ratios compare the
+same image."""
 
 from __future__ import annotations
 
@@ -11,33 +14,124 @@ import wgraster as wr
 
 baseline = load_benchmark("baseline")
 scenes = load_benchmark("scenes")
+SIZE = (160, 120)
 
 
-def _rp(renderer, scene, camera):
-    rp = baseline.RenderPipelineBaseline(renderer.device)
-    rp.load(scene)
+@pytest.fixture(scope="module")
+def lean(renderer):
+    return baseline.RenderPipelineBaseline(baseline.baseline_device(renderer.device.adapter))
+
+
+def _both(renderer, lean, scene, camera):
+    """wgraster's frame and the baseline's images of one scene."""
+    lean.load(scene)
     try:
-        return rp.render(scene, camera)
+        images = lean.render(scene, camera)
     finally:
-        rp.release()
+        lean.release()
+    return renderer.render(scene, camera, outputs=("color", "depth", "triangle_id", "instance_id")), images
 
 
-def test_the_baseline_draws_the_shadow_maps_wgraster_draws(renderer):
-    """The shadow scene (a directional and a spot light, both with maps): the baseline's
-    depth-only passes and texture lookups give the image wgraster gives to within a few
-    pixels along the shadows' edges, and an image that its no-shadow version is not."""
-    size = (320, 180)
-    shadowed, plain = scenes.shadow_scene(True), scenes.shadow_scene(False)
-    camera = scenes.framing_camera(shadowed, *size)
-    rp_color, rp_depth = _rp(renderer, shadowed, camera)
-    rp_plain, _ = _rp(renderer, plain, camera)
-    wg = renderer.render(shadowed, camera, outputs=("color", "depth"))
+def _agreement(lean, wg, images) -> dict[str, float]:
+    """How far apart the two images are: ``mask`` (fraction of pixels covered by one only),
+    over the pixels both cover ``mean`` (mean |RGB difference|), ``within3`` (fraction within
+    3 levels) and ``ids`` (fraction showing different triangles), and ``same_max`` (the largest
+    difference where both show the same triangle)."""
     covered = np.isfinite(wg.depth)
-    assert np.array_equal(covered, rp_depth < 1.0)
-    darker = (rp_plain[..., :3].astype(int) - rp_color[..., :3]).max(-1) > 20
-    assert darker.sum() > 0.02 * covered.sum()          # the spheres' shadows on the floor
-    differ = np.abs(rp_color[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 2
-    assert differ.sum() < 0.002 * covered.sum()
+    both = covered & (images.depth < 1.0)
+    diff = np.abs(wg.color[..., :3].astype(int) - images.color[..., :3])
+    triangle, node = lean.split_ids(images.ids)
+    assert np.array_equal(images.ids < 0, images.depth == 1.0)
+    same = both & (triangle == wg.triangle_id) & (node == wg.instance_id)
+    return {"covered": int(covered.sum()), "mask": float(np.mean(covered != (images.depth < 1.0))),
+            "mean": float(diff[both].mean()), "within3": float(np.mean(diff[both].max(-1) <= 3)),
+            "ids": 1.0 - same.sum() / both.sum(), "same_max": int(diff[same].max())}
+
+
+def _assert_twins(a: dict[str, float]) -> None:
+    """The thresholds the unshadowed scenes hold (measured at 160x120: no pixel covered by one
+    renderer only, mean difference <= 0.1 level, all but <= 0.05 % of the pixels within 3
+    levels and <= 0.06 % showing another triangle, all on silhouettes and shared edges; 1 level
+    at most where both show the same triangle)."""
+    assert a["mask"] <= 0.002
+    assert a["mean"] < 0.25
+    assert a["within3"] >= 0.998
+    assert a["ids"] <= 0.002
+    assert a["same_max"] <= 2
+
+
+@pytest.mark.parametrize("name", ["ico2", "ico4", "grid8x8", "overdraw"])
+def test_the_baseline_draws_the_bench_scenes_as_wgraster(renderer, lean, name):
+    scene = scenes.SCENES[name]()
+    a = _agreement(lean, *_both(renderer, lean, scene, scenes.framing_camera(scene, *SIZE)))
+    assert a["covered"] > 0.15 * SIZE[0] * SIZE[1] * (0.2 if name == "grid8x8" else 1)
+    _assert_twins(a)
+
+
+def test_the_scanned_mesh_too(renderer, lean):
+    if scenes.scan_path() is None:
+        pytest.skip(f"the scan scene's mesh ships with {scenes.SCAN_PACKAGE}, not installed")
+    scene = scenes.scan_scene()
+    assert scenes.num_triangles(scene) >= 100_000
+    _assert_twins(_agreement(lean, *_both(renderer, lean, scene, scenes.framing_camera(scene, *SIZE))))
+
+
+def _bowls(double_sided: bool) -> wr.Scene:
+    """Two bowls (an icosphere's lower half), the second mirrored (its transform's determinant
+    is negative): seen from above, their insides are back faces."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    lower = sphere.faces[sphere.vertices[sphere.faces].mean(axis=1)[:, 1] < 0]
+    bowl = wr.Mesh.from_arrays(sphere.vertices, lower, sphere.vertices)   # unit sphere: n = p
+    material = wr.Material(color=(0.9, 0.6, 0.3), double_sided=double_sided)
+    scene = wr.Scene()
+    scene.add(bowl, material, wr.translate(-1.2, 0, 0))
+    scene.add(bowl, material, wr.translate(1.2, 0, 0) @ wr.scale(-1, 1, 1))
+    scene.add(wr.DirectionalLight(direction=(-0.3, -1.0, -0.5)))
+    scene.add(wr.PointLight(position=(0, 0.3, 0.2), intensity=0.4))
+    scene.add(wr.AmbientLight(intensity=0.2))
+    return scene
+
+
+def test_single_and_double_sided_materials(renderer, lean):
+    """Back faces are culled in both renderers for single-sided materials and, for
+    double-sided ones, drawn and lit from their own side (the normal flipped) in both, a
+    mirroring node included."""
+    camera = wr.Camera.look_at(eye=(0, 2.5, 4.0), target=(0, 0, 0), width=SIZE[0], height=SIZE[1])
+    single = _both(renderer, lean, _bowls(False), camera)
+    double = _both(renderer, lean, _bowls(True), camera)
+    for frames in (single, double):
+        _assert_twins(_agreement(lean, *frames))
+    insides = np.isfinite(double[0].depth) & ~np.isfinite(single[0].depth)
+    assert insides.sum() > 0.03 * SIZE[0] * SIZE[1]
+    assert double[1].color[insides][:, :3].max() > 100      # lit from their own side, not black
+
+
+def _shadowed_agreement(renderer, lean, scene, camera) -> tuple[float, float]:
+    """The fraction of covered pixels more than 3 levels apart, and the fraction that the
+    scene's shadows darken in the baseline's image (against wgraster's without shadow maps)."""
+    wg, images = _both(renderer, lean, scene, camera)
+    covered = np.isfinite(wg.depth)
+    assert np.array_equal(covered, images.depth < 1.0)
+    for light in scene.lights:
+        if not isinstance(light, wr.AmbientLight):
+            light.shadow = None
+    plain = renderer.render(scene, camera, outputs=("color",)).color
+    darker = (plain[..., :3].astype(int) - images.color[..., :3]).max(-1) > 20
+    differ = np.abs(images.color[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 3
+    return differ.sum() / covered.sum(), darker.sum() / covered.sum()
+
+
+def test_the_baseline_draws_the_shadows_wgraster_draws(renderer, lean):
+    """The shadow scene (a directional and a spot light, both with maps): the baseline's
+    depth-only passes and hardware comparisons give the shadows wgraster's lookup gives
+    (measured: 0.07 % of the covered pixels more than 3 levels apart at 160x120, none at
+    320x180)."""
+    scene = scenes.shadow_scene(True)
+    differ, darker = _shadowed_agreement(renderer, lean, scene, scenes.framing_camera(scene, *SIZE))
+    assert darker > 0.02                    # the spheres' shadows on the floor
+    assert differ <= 0.005
 
 
 def _with_open_casters(scene: wr.Scene) -> wr.Scene:
@@ -52,24 +146,31 @@ def _with_open_casters(scene: wr.Scene) -> wr.Scene:
     return scene
 
 
-def test_open_surfaces_cast_the_same_shadows_in_both(renderer):
+def test_open_surfaces_cast_the_same_shadows_in_both(renderer, lean):
     """Shadow maps draw both faces: each square, facing towards the lights or away from
     them, shadows the floor in wgraster's image and, the same, in the baseline's."""
     w, h = 320, 180
     camera = wr.Camera.look_at(eye=(0, 5, 6.5), target=(0, -1, 0), width=w, height=h)
-    scene = _with_open_casters(scenes.shadow_scene(True))
-    rp_color, _ = _rp(renderer, scene, camera)
-    wg = renderer.render(scene, camera, outputs=("color", "depth"))
+    wg = renderer.render(_with_open_casters(scenes.shadow_scene(True)), camera, outputs=("color",))
     alone = renderer.render(scenes.shadow_scene(True), camera, outputs=("color",)).color
     theirs = (alone[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 20
     assert theirs[:, : w // 2].sum() > 100 and theirs[:, w // 2:].sum() > 100   # both squares'
-    differ = np.abs(rp_color[..., :3].astype(int) - wg.color[..., :3]).max(-1) > 2
-    assert differ.sum() < 0.002 * np.isfinite(wg.depth).sum()
+    differ, _ = _shadowed_agreement(renderer, lean, _with_open_casters(scenes.shadow_scene(True)), camera)
+    assert differ <= 0.005
 
 
-def test_the_baseline_wants_one_shadow_map_size(renderer):
+def test_the_baseline_wants_one_shadow_map_size(lean):
     scene = scenes.shadow_scene(False)
     scene.add(wr.DirectionalLight(direction=(0, -1, 0), shadow=wr.Shadow(resolution=512)))
     scene.add(wr.DirectionalLight(direction=(1, -1, 0), shadow=wr.Shadow(resolution=256)))
     with pytest.raises(ValueError, match="one resolution"):
-        baseline.RenderPipelineBaseline(renderer.device).load(scene)
+        lean.load(scene)
+
+
+def test_the_baseline_refuses_what_it_does_not_draw(renderer, lean):
+    scene = scenes.icosphere_scene(1)
+    scene.nodes[0].material = wr.Material(shading="flat")
+    with pytest.raises(ValueError, match="Phong-shaded materials"):
+        lean.load(scene)
+    with pytest.raises(ValueError, match="'primitive-index' feature"):
+        baseline.RenderPipelineBaseline(renderer.device)       # wgraster's device lacks it

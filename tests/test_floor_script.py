@@ -22,7 +22,8 @@ def test_a_row_holds_the_measured_times_and_their_ratios(renderer):
     differences, not as the span between them; the row's ratios are of its own times."""
     floor = load_benchmark("floor")
     recorder = floor._Recorder(renderer)
-    m = floor.measure(renderer, recorder, "grid8x8", (64, 48), 1)
+    baseline = floor.RenderPipelineBaseline(floor.baseline_device(renderer.device.adapter))
+    m = floor.measure(renderer, recorder, baseline, "grid8x8", (64, 48), 1)
     assert set(m) == {"rp", "frame", "setup", "shade", "readback"}
     assert m["rp"] > 0 and m["frame"] > 0 and m["readback"] > 0
     cells = floor.row("grid8x8", (64, 48), m)

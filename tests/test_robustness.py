@@ -96,7 +96,10 @@ def test_parent_cycles_are_refused():
 def test_non_finite_lights_and_materials_are_refused(renderer):
     scene = wr.Scene()
     scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()))
-    scene.add(wr.AmbientLight(intensity=float("nan")))
+    with pytest.raises(ValueError, match="finite"):
+        scene.add(wr.AmbientLight(intensity=float("nan")))
+    light = scene.add(wr.AmbientLight())
+    light.intensity = float("nan")          # a mutation is refused at render
     with pytest.raises(ValueError, match="finite"):
         renderer.render(scene, wr.Camera.look_at(eye=(0, 0, 3), width=16, height=16))
     with pytest.raises(ValueError):

@@ -183,9 +183,10 @@ def test_checkerboard_perspective_correct(renderer):
 
 def test_trilinear_far_plane_averages_checker(renderer):
     """A 1-texel checker (256^2, bytes 0 / 255, sRGB: linear 0 / 1) on a distant tilted quad
-    (>= 4 texels per pixel): every mip level >= 1 is exactly the linear mean 0.5, so with
-    trilinear filtering the per-pixel RMS of (linear value - 0.5) over the covered pixels is
-    < 1e-3 (float rounding only); nearest (level 0) aliases: RMS > 0.3 (it is 0.5)."""
+    (>= 4 texels per pixel): every mip level >= 1 is the linear mean 0.5 stored as the nearest
+    sRGB byte, 188 (linear 0.50289), so with trilinear filtering the per-pixel RMS of (linear
+    value - 0.5) over the covered pixels is < 3e-3 (that byte's rounding); nearest (level 0)
+    aliases: RMS > 0.3 (it is 0.5)."""
     n = 256
     img = ((np.add.outer(np.arange(n), np.arange(n)) % 2) * 255).astype(np.uint8)
     cam = wr.Camera.look_at((0.0, -5.0, 9.0), (0, 0, 0), (0, 1, 0), fov_y=40.0, width=96, height=96)
@@ -202,7 +203,7 @@ def test_trilinear_far_plane_averages_checker(renderer):
         covered = frame.triangle_id >= 0
         assert covered.sum() > 400
         rms[filt] = float(np.sqrt(np.mean((frame.color_linear[..., :3][covered] - 0.5) ** 2)))
-    assert rms["trilinear"] < 1e-3, rms
+    assert rms["trilinear"] < 3e-3, rms
     assert rms["nearest"] > 0.3, rms
 
 

@@ -4,12 +4,13 @@ kernels use."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 MAX_SIZE = 16384  # largest image side in pixels
+F32_MAX = float(np.finfo(np.float32).max)   # the matrices reach the GPU as float32
 
 
 def _vec3(v: ArrayLike, what: str) -> np.ndarray:
@@ -21,7 +22,10 @@ def _vec3(v: ArrayLike, what: str) -> np.ndarray:
 
 def check_size(width: int, height: int) -> tuple[int, int]:
     """Validate an image size; returns it as ints."""
-    w, h = int(width), int(height)
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError, OverflowError):
+        w = h = 0
     if w != width or h != height or not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
         raise ValueError(
             f"image size must be whole numbers in 1..{MAX_SIZE}, got {width!r}x{height!r}"
@@ -85,12 +89,28 @@ def _check_range(near: float, far: float) -> None:
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
+def _matrix(value: ArrayLike, what: str) -> np.ndarray:
+    """A camera matrix as a (4, 4) float64 array whose entries float32 holds."""
+    try:
+        m = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        m = np.zeros(0)
+    if m.size != 16:
+        raise ValueError(f"the camera's {what} must be a 4x4 matrix, got shape {m.shape}")
+    if not np.all(np.abs(m) <= F32_MAX):
+        raise ValueError("camera matrices must be finite (within float32 range)")
+    return m if m.shape == (4, 4) else m.reshape(4, 4)
+
+
 @dataclass
 class Camera:
     """A pinhole or parallel camera.
 
     ``view_matrix`` maps world to camera coordinates (camera looks down -z);
     ``projection_matrix`` maps camera coordinates to WebGPU clip space.
+    Assigning a field re-runs ``validate()`` (a bad value raises and is not kept): the image
+    size sizes buffers before anything else is encoded. The renderer also re-validates the
+    camera at every render, for matrices edited in place.
     """
 
     view_matrix: np.ndarray
@@ -102,11 +122,36 @@ class Camera:
     orthographic: bool = False
 
     def __post_init__(self) -> None:
-        self.width, self.height = check_size(self.width, self.height)
-        self.view_matrix = np.asarray(self.view_matrix, dtype=np.float64).reshape(4, 4)
-        self.projection_matrix = np.asarray(self.projection_matrix, dtype=np.float64).reshape(4, 4)
-        if not (np.all(np.isfinite(self.view_matrix)) and np.all(np.isfinite(self.projection_matrix))):
-            raise ValueError("camera matrices must be finite")
+        self.validate()
+        object.__setattr__(self, "_validated", True)
+
+    def __setattr__(self, name: str, value) -> None:
+        if name not in _CAMERA_FIELDS or not self.__dict__.get("_validated"):  # __init__: __post_init__ validates
+            object.__setattr__(self, name, value)
+            return
+        old = self.__dict__.get(name)
+        object.__setattr__(self, name, value)
+        try:
+            self.validate()
+        except Exception:
+            object.__setattr__(self, name, old)
+            raise
+
+    def validate(self) -> None:
+        """Check and normalise the fields (size as ints, matrices as (4, 4) float64 arrays
+        whose entries float32 holds, near and far as floats); idempotent."""
+        width, height = check_size(self.width, self.height)
+        view = _matrix(self.view_matrix, "view_matrix")
+        projection = _matrix(self.projection_matrix, "projection_matrix")
+        try:
+            near, far = float(self.near), float(self.far)
+        except (TypeError, ValueError):
+            near = far = np.nan
+        if not (abs(near) <= F32_MAX and abs(far) <= F32_MAX):
+            raise ValueError(f"camera near and far must be finite numbers, got {self.near!r}, {self.far!r}")
+        # written past __setattr__, which would validate again
+        self.__dict__.update(width=width, height=height, view_matrix=view, projection_matrix=projection,
+                             near=near, far=far)
 
     @classmethod
     def look_at(cls, eye: ArrayLike, target: ArrayLike = (0, 0, 0), up: ArrayLike = (0, 1, 0),
@@ -120,14 +165,16 @@ class Camera:
 
     @classmethod
     def framing(cls, centre: ArrayLike, radius: float, width: int = 640, height: int = 480, *,
-                fov_y: float = 45.0, direction: ArrayLike = (0.35, 0.45, 1.0),
+                fov_y: float = 45.0, direction: ArrayLike | None = None,
                 up: ArrayLike = (0, 1, 0), margin: float = 1.0, eye: ArrayLike | None = None,
                 target: ArrayLike | None = None) -> Camera:
         """Perspective camera that shows the sphere (``centre``, ``radius``), for example
         ``Scene.bounding_sphere()``: it looks at ``target`` (default the centre) from ``eye``
         (default: from the target along ``direction``, at ``margin`` times the distance
         where the sphere just fits the narrower of the vertical and horizontal fields of
-        view); the near and far planes bracket the sphere."""
+        view); the near and far planes bracket the sphere. The default ``direction`` is
+        front, right and above relative to ``up``: (0.35, 0.45, 1) for y-up, turned with
+        ``up`` otherwise (shortest arc from +y; (0.35, -1, 0.45) for z-up)."""
         c = _vec3(centre, "centre")
         r = float(radius)
         if not (np.isfinite(r) and r > 0 and margin > 0):
@@ -136,7 +183,19 @@ class Camera:
         t = c if target is None else _vec3(target, "target")
         if eye is None:
             half = min(np.radians(fov_y) / 2, np.arctan(np.tan(np.radians(fov_y) / 2) * w / h))
-            d = _vec3(direction, "direction")
+            if direction is None:
+                # Rodrigues' rotation taking +y to up along the shortest arc (a half turn about
+                # x for -y): exact for axis-aligned ups, the identity for +y
+                u = _vec3(up, "up")
+                if np.linalg.norm(u) == 0:
+                    raise ValueError("up must not be zero")
+                u = u / np.linalg.norm(u)
+                k = np.cross((0.0, 1.0, 0.0), u)
+                kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+                turn = np.diag([1.0, -1.0, -1.0]) if u[1] < -1 + 1e-12 else np.eye(3) + kx + kx @ kx / (1 + u[1])
+                d = turn @ np.array([0.35, 0.45, 1.0])
+            else:
+                d = _vec3(direction, "direction")
             if np.linalg.norm(d) == 0:
                 raise ValueError("direction must not be zero")
             eye = t + d / np.linalg.norm(d) * margin * r / np.sin(half)
@@ -233,3 +292,6 @@ class Camera:
         if not self.orthographic:
             d["K"] = self.intrinsics.tolist()
         return d
+
+
+_CAMERA_FIELDS = frozenset(f.name for f in fields(Camera))

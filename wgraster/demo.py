@@ -10,6 +10,8 @@ from .camera import Camera
 from .scene import AmbientLight, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
 from .transforms import translate
 
+BACKGROUND = (0.05, 0.06, 0.09, 1.0)  # opaque dark blue (sRGB), also the CLI's for mesh files
+
 
 def floor_mesh(half: float = 6.0, n: int = 24, y: float = -1.0) -> Mesh:
     """A square floor of n x n quads at height y, facing +y."""
@@ -26,7 +28,7 @@ def floor_mesh(half: float = 6.0, n: int = 24, y: float = -1.0) -> Mesh:
 def demo_scene(width: int = 800, height: int = 480) -> tuple[Scene, Camera]:
     """Flat, Gouraud and Phong spheres (left to right) on a floor, lit by a directional,
     a point, a spot and an ambient light."""
-    scene = Scene(background=(0.05, 0.06, 0.09, 1.0))
+    scene = Scene(background=BACKGROUND)
     coarse = Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=2))
     fine = Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=5))
     spheres = [("flat", coarse, (0.85, 0.25, 0.15)), ("gouraud", coarse, (0.2, 0.6, 0.25)),

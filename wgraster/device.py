@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import stat
+import tempfile
 from dataclasses import dataclass
 
 import wgpu
@@ -43,6 +47,30 @@ class DeviceInfo:
         return "two-phase 32-bit (depth pass, then id pass)"
 
 
+def ensure_runtime_dir() -> None:
+    """Give this process a private ``XDG_RUNTIME_DIR`` (mode 0700, removed at exit) unless it
+    has a valid one: a directory of this user with mode 0700.
+
+    Mesa's Wayland code prints ``error: XDG_RUNTIME_DIR is invalid or not set in the
+    environment.`` once per Vulkan driver it loads when the variable is missing, which it is
+    in CI, containers and cron jobs; the lines read like failures, though nothing is wrong.
+    """
+    if os.name != "posix":
+        return
+    current = os.environ.get("XDG_RUNTIME_DIR")
+    if current:
+        try:
+            st = os.stat(current)
+        except OSError:
+            st = None
+        if (st is not None and stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+                and stat.S_IMODE(st.st_mode) == 0o700):
+            return
+    path = tempfile.mkdtemp(prefix="wgraster-runtime-")   # mkdtemp makes it 0700
+    os.environ["XDG_RUNTIME_DIR"] = path
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+
+
 def _matches(adapter: wgpu.GPUAdapter, want: str) -> bool:
     info = adapter.info
     kind = info.get("adapter_type", "")
@@ -60,6 +88,7 @@ def select_adapter(device: str | None = None) -> wgpu.GPUAdapter:
     when there is one, lavapipe when not.
     """
     want = (device or os.environ.get("WGRASTER_DEVICE") or "").strip().lower()
+    ensure_runtime_dir()   # before the drivers load
     try:
         adapters = [
             a for a in wgpu.gpu.enumerate_adapters_sync()

@@ -22,6 +22,9 @@ from .texture import Texture
 # count (LIGHT_COUNT): one pipeline per count, a loop of unknown length above it.
 FIXED_LIGHT_COUNTS = 4
 
+# Material attributes evaluated per pixel in shade, which Gouraud shading cannot apply
+PIXEL_MAPS = ("texture", "specular_map", "bump_map", "normal_map", "relief")
+
 
 def lighting_defines(lights: Iterable[Light]) -> frozenset[str]:
     """Defines of the lighting code (lighting.wgsl) for a frame with these lights: the code of
@@ -86,6 +89,9 @@ class MeshNodes:
 
 
 def mesh_nodes(scene: Scene) -> MeshNodes:
+    """The frame's mesh nodes, after ``scene.validate()``: the first step of a render, before
+    anything reads a light, node or material that may have changed since it was made."""
+    scene.validate()
     pairs = [(i, n) for i, n in enumerate(scene.nodes) if n.mesh is not None]
     materials: list[Material] = []
     slot: dict[int, int] = {}
@@ -115,6 +121,8 @@ def encode_geometry(mn: MeshNodes, max_binding: int) -> tuple[Geometry, dict[str
     triangles. Geometrically displaced nodes get their tessellation pattern instead (their
     vertices are computed by the tessellate pass, after every other node's)."""
     nodes, levels = mn.nodes, mn.levels
+    for mesh in {id(n.mesh): n.mesh for n in nodes}.values():
+        mesh.validate()     # each upload: arrays may have been edited in place, then touch()ed
     counts = mn.triangle_counts
     offsets = np.cumsum([0] + counts).tolist()
     plain_v = sum(len(n.mesh.positions) for n, lv in zip(nodes, levels, strict=True) if not lv)
@@ -202,9 +210,16 @@ def encode_frame(scene: Scene, camera: Camera, mn: MeshNodes, views: list[Shadow
                  config: FrameConfig, small_dim: int) -> dict[str, np.ndarray]:
     """Per-frame arrays: the frame uniforms of the camera and the shadow views, their view
     volumes (cull_clusters), the chunks, materials, lights and shadow views."""
+    camera.validate()   # its matrices may have been edited in place since it was made
     for n in mn.nodes:
         if n.mesh.uvs is None and n.material.uses_textures:
             raise ValueError(f"node {n.name or '?'}: its material has texture maps but the mesh has no uvs")
+        # shade gives Gouraud pixels the interpolated vertex colours, after the per-pixel maps
+        pixel_maps = [k for k in PIXEL_MAPS if getattr(n.material, k) is not None]
+        if pixel_maps and n.material.shading == "gouraud":
+            raise ValueError(f"node {n.name or '?'}: {', '.join(pixel_maps)} apply to flat and Phong shading, "
+                             "not Gouraud (which lights the vertices); use shading='phong' (geometric "
+                             "displacement works with all three)")
 
     def frame_words(cam: Camera) -> np.ndarray:
         return pk.pack_frame(cam, scene.lights, scene.background, small_dim, config.record_capacity,

@@ -26,7 +26,7 @@ HOST_TIMINGS = (WAIT, PROFILED_WAIT, TOTAL)
 class Executor:
     """Runs plans on one device. Bind groups are made from each dispatch's named bindings
     (resolved to slots through the pass's declarations) and kept until the pool's buffers
-    change."""
+    change. Not thread-safe by itself: the Renderer's lock serialises its calls."""
 
     def __init__(self, device: wgpu.GPUDevice, info: DeviceInfo, pool: BufferPool, pipelines: PipelineCache):
         self.device = device
@@ -38,6 +38,7 @@ class Executor:
         self._query_set = None
 
     def close(self) -> None:
+        """Release the timestamp query set and the bind groups."""
         if self._query_set is not None:
             self._query_set.destroy()
             self._query_set = None

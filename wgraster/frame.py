@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import io
 import json
 import os
+import secrets
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import BinaryIO
 
 import numpy as np
 
@@ -21,6 +28,8 @@ CONVENTIONS = {
     "triangle_id": "int32 (H, W) index into the hit mesh's faces; -1 background",
     "instance_id": "int32 (H, W) index of the hit node in Scene.nodes; -1 background",
     "pixel_centres": "(x + 0.5, y + 0.5); coverage by the top-left rule after snapping to 1/256 px",
+    "depth_mm.png": "uint16 round(depth / depth_scale), depth_scale (scene units per step) in "
+                    "meta.json; 0 = background or a depth that does not fit",
 }
 
 
@@ -36,8 +45,92 @@ OUTPUT_BUFFERS = {
 }
 OUTPUTS = tuple(OUTPUT_BUFFERS)
 
+DEPTH_STEPS = 65535         # largest value of depth_mm.png; 0 is background
 
-@dataclass
+
+def image_format(path: str | os.PathLike) -> tuple[str, bool]:
+    """The image format that ``path``'s suffix names, as Pillow (imageio's writer) calls it,
+    and whether that format keeps an alpha channel. Raises ``ValueError`` for a suffix no
+    writer knows, so callers can refuse a path before they render or write anything."""
+    ext = os.path.splitext(os.fspath(path))[1].lower()
+    if not ext:
+        raise ValueError(f"{os.fspath(path)!r} has no file extension to choose an image format by (e.g. .png)")
+    found = _suffix_format(ext)
+    if found is None:
+        raise ValueError(f"cannot write images of type {ext!r}; use .png (or .jpg, .tif, .bmp, .webp)")
+    return found
+
+
+@functools.lru_cache
+def _suffix_format(ext: str) -> tuple[str, bool] | None:
+    from PIL import Image
+
+    fmt = Image.registered_extensions().get(ext)
+    if fmt in Image.SAVE:
+        # Encoders tell which modes they take only by trying; some registered ones are stubs
+        # (BUFR, GRIB, HDF5) that refuse every mode.
+        for mode, alpha in (("RGBA", True), ("RGB", False)):
+            with contextlib.suppress(Exception):
+                Image.new(mode, (1, 1)).save(io.BytesIO(), format=fmt)
+                return fmt, alpha
+    return None
+
+
+def _write_atomically(path: str, write: Callable[[BinaryIO], None]) -> None:
+    """Write ``path`` through ``write`` into a temporary file beside it, then rename it over
+    ``path``: a failure (a full disk, say) leaves the old file or none, never a truncated
+    one, and removes the temporary file. OSErrors name ``path``."""
+    directory, base = os.path.split(path)
+    tmp = os.path.join(directory, f".{base}.{secrets.token_hex(4)}.tmp")
+    try:
+        with open(tmp, "xb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno is not None:
+            raise OSError(exc.errno, f"could not write {path}: {exc.strerror}") from exc
+        raise
+
+
+def _write_image(path: str, image: np.ndarray) -> None:
+    """Write a uint8 / uint16 image in the format of ``path``'s suffix (alpha dropped where
+    the format has none), atomically."""
+    import imageio.v3 as iio
+
+    fmt, alpha = image_format(path)
+    if image.ndim == 3 and image.shape[2] == 4 and not alpha:
+        image = image[..., :3]
+    ext = os.path.splitext(path)[1]
+    _write_atomically(path, lambda fh: iio.imwrite(fh, image, extension=ext, plugin="pillow"))
+
+
+def depth_steps(depth: np.ndarray, depth_scale: float | None = None) -> tuple[np.ndarray, float]:
+    """``depth`` as the uint16 image of ``depth_mm.png`` and the scale it was written with
+    (scene units per step). ``None``: millimetres (1e-3) unless the frame's farthest depth
+    needs a coarser power of ten to fit. Finite depths that do not fit (0 steps or more than
+    65,535) are written as 0, like the background, with a warning."""
+    finite = np.isfinite(depth)
+    if depth_scale is None:
+        # float32 products, as for the image below, so that the farthest depth surely fits
+        far = depth[finite].max() if finite.any() else np.float32(0)
+        exponent = -3
+        while np.round(far * (1 / 10.0 ** exponent)) > DEPTH_STEPS:
+            exponent += 1
+        depth_scale = 10.0 ** exponent
+    elif not (np.isfinite(depth_scale) and depth_scale > 0):
+        raise ValueError(f"depth_scale must be a positive number (scene units per step), got {depth_scale!r}")
+    steps = np.round(depth * (1 / depth_scale))   # x * (1 / 0.001) == x * 1000: millimetres as before
+    lost = finite & ((steps < 1) | (steps > DEPTH_STEPS))
+    if lost.any():
+        warnings.warn(f"{int(lost.sum())} depths (range {depth[lost].min():g}..{depth[lost].max():g}) do not fit "
+                      f"depth_mm.png at depth_scale={depth_scale:g} (1..{DEPTH_STEPS} steps) and are written "
+                      "as 0; pass another depth_scale", stacklevel=3)
+    return np.where(finite & ~lost, steps, 0).astype(np.uint16), float(depth_scale)
+
+
+@dataclass(repr=False)
 class Frame:
     """Outputs of ``Renderer.render``. Outputs not requested are ``None``."""
 
@@ -65,49 +158,77 @@ class Frame:
             setattr(frame, name, a if channel is None else a[..., channel].copy())
         return frame
 
-    def save(self, path: str | os.PathLike) -> None:
-        """Write the colour image (PNG, or any format imageio knows by the suffix)."""
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        """The outputs this frame holds, in ``OUTPUTS`` order."""
+        return tuple(o for o in OUTPUTS if getattr(self, o) is not None)
+
+    def __repr__(self) -> str:
+        parts = [f"{self.camera.width}x{self.camera.height}", f"outputs=[{', '.join(self.outputs)}]"]
+        if "device" in self.meta:   # the adapter's name without its driver details in brackets
+            parts.append(f"device={str(self.meta['device']).split(' (')[0]}")
+        if "total" in self.timings:
+            parts.append(f"total={self.timings['total']:.1f} ms")
+        return f"Frame({', '.join(parts)})"
+
+    def _repr_png_(self) -> bytes | None:
+        """The colour image as PNG bytes, for notebooks (None without a colour output)."""
         import imageio.v3 as iio
 
+        return None if self.color is None else iio.imwrite("<bytes>", self.color, extension=".png")
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the colour image, in the format of ``path``'s suffix (PNG, or any format
+        Pillow writes: .jpg, .tif, .bmp, .webp, ...). Formats without alpha (JPEG) get the
+        RGB channels only: alpha is dropped, not composited. The format is checked before
+        anything is written, and the file is written to a temporary name and renamed."""
         if self.color is None:
             raise ValueError("this frame was rendered without the 'color' output")
-        iio.imwrite(path, self.color)
+        _write_image(os.fspath(path), self.color)
 
-    def save_outputs(self, directory: str | os.PathLike) -> list[str]:
+    def save_outputs(self, directory: str | os.PathLike, depth_scale: float | None = None) -> list[str]:
         """Write every output present: ``color.png``, ``color_linear.npy``, ``depth.npy``
-        and ``depth_mm.png`` (uint16 millimetres, 0 = background or beyond 65.535 m),
-        ``normal.npy`` and ``normal.png`` ((n + 1) / 2), ``triangle_id.npy``,
-        ``instance_id.npy``, ``camera.json`` and ``meta.json``. Returns the paths written."""
-        import imageio.v3 as iio
-
+        and ``depth_mm.png`` (uint16 ``round(depth / depth_scale)``, 0 = background; see
+        ``depth_steps`` for the default scale), ``normal.npy`` and ``normal.png``
+        ((n + 1) / 2), ``triangle_id.npy``, ``instance_id.npy``, ``camera.json`` and, last,
+        ``meta.json`` (with the ``depth_scale`` used). Each file is written to a temporary
+        name and renamed when whole, so a failure leaves complete files or none, and a view
+        whose ``meta.json`` exists is complete. Returns the paths written."""
+        directory = os.fspath(directory)
         os.makedirs(directory, exist_ok=True)
-        written: list[str] = []
+        files: dict[str, Callable[[str], None]] = {}
+        extra: dict = {}
 
-        def out(name: str) -> str:
-            p = os.path.join(directory, name)
-            written.append(p)
-            return p
+        def npy(a: np.ndarray) -> Callable[[str], None]:
+            return lambda p: _write_atomically(p, lambda fh: np.save(fh, a))
+
+        def png(a: np.ndarray) -> Callable[[str], None]:
+            return lambda p: _write_image(p, a)
 
         if self.color is not None:
-            iio.imwrite(out("color.png"), self.color)
+            files["color.png"] = png(self.color)
         if self.color_linear is not None:
-            np.save(out("color_linear.npy"), self.color_linear)
+            files["color_linear.npy"] = npy(self.color_linear)
         if self.depth is not None:
-            np.save(out("depth.npy"), self.depth)
-            mm = np.where(np.isfinite(self.depth), np.round(self.depth * 1000), 0)
-            iio.imwrite(out("depth_mm.png"), np.where(mm > 65535, 0, mm).astype(np.uint16))
+            steps, extra["depth_scale"] = depth_steps(self.depth, depth_scale)
+            files["depth.npy"] = npy(self.depth)
+            files["depth_mm.png"] = png(steps)
         if self.normal is not None:
-            np.save(out("normal.npy"), self.normal)
+            files["normal.npy"] = npy(self.normal)
             hit = np.any(self.normal != 0, axis=-1, keepdims=True)
-            rgb = np.where(hit, np.round((self.normal + 1) * 127.5), 0)
-            iio.imwrite(out("normal.png"), rgb.astype(np.uint8))
+            files["normal.png"] = png(np.where(hit, np.round((self.normal + 1) * 127.5), 0).astype(np.uint8))
         for name in ("triangle_id", "instance_id"):
             a = getattr(self, name)
             if a is not None:
-                np.save(out(f"{name}.npy"), a)
-        with open(out("camera.json"), "w") as fh:
-            json.dump(self.camera.to_dict(), fh, indent=1)
-        with open(out("meta.json"), "w") as fh:
-            json.dump({**self.meta, "conventions": CONVENTIONS, "timings_ms": self.timings},
-                      fh, indent=1)
-        return written
+                files[f"{name}.npy"] = npy(a)
+        meta = {**self.meta, **extra, "conventions": CONVENTIONS, "timings_ms": self.timings}
+        for name, data in (("camera.json", self.camera.to_dict()), ("meta.json", meta)):
+            text = json.dumps(data, indent=1).encode()
+            files[name] = lambda p, text=text: _write_atomically(p, lambda fh: fh.write(text))
+        paths = {name: os.path.join(directory, name) for name in files}
+        blocked = [p for p in paths.values() if os.path.isdir(p)]
+        if blocked:   # refused before any file is written
+            raise IsADirectoryError(f"cannot save the frame's outputs: {', '.join(blocked)} is a directory")
+        for name, write in files.items():
+            write(paths[name])
+        return list(paths.values())

@@ -129,7 +129,7 @@ Material = struct(
 TextureInfo = struct(
     32,
     ("offset", U32, 0),
-    ("_pad", U32, 4),
+    ("texel_format", U32, 4),
     ("size", VEC2U, 8),
     ("mode", VEC4U, 16),
 )

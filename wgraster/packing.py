@@ -127,14 +127,19 @@ def view_rays(camera: Camera) -> tuple[np.ndarray, ...]:
     the direction towards the ray's near-plane point in homogeneous form is linear in NDC; a
     parallel camera has it at infinity, the common direction, and its near-plane points are
     affine in NDC. Returns (origin, origin_dx, origin_dy, dir, dir_dx, dir_dy)."""
+    m = camera.projection_matrix @ camera.view_matrix
     try:
-        inv = np.linalg.inv(camera.projection_matrix @ camera.view_matrix)
+        inv = np.linalg.inv(m)
     except np.linalg.LinAlgError:
         raise ValueError("the camera's view-projection matrix is singular") from None
     centre = inv[:, 2]                  # inv @ (0, 0, 1, 0)
     near = inv[:, [3, 0, 1]]            # homogeneous near-plane point: near @ (1, x, y)
     zero = np.zeros(3)
-    if abs(centre[3]) > 1e-12 * np.abs(centre[:3]).max():
+    # The camera centre (clip x = y = w = 0) is a finite point when the linear part of those
+    # rows is invertible: a test of the matrix alone, whatever the scene's scale and wherever
+    # the camera is (centre[3] shrinks as 1 / the eye's distance from the world origin).
+    lin = m[[0, 1, 3], :3]
+    if abs(np.linalg.det(lin)) > 1e-12 * np.prod(np.linalg.norm(lin, axis=1)):
         eye = centre[:3] / centre[3]
         d = near[:3] - np.outer(eye, near[3])
         return eye, zero, zero, d[:, 0], d[:, 1], d[:, 2]
@@ -220,20 +225,23 @@ def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> 
 
 
 def pack_textures(textures: list) -> tuple[np.ndarray, np.ndarray]:
-    """struct TextureInfo per texture and all their texels (level 0 first, then the mips)."""
-    from .texture import FILTERS, WRAPS
+    """struct TextureInfo per texture, and texels[] as u32 words: texture.wgsl's table of sRGB
+    bytes, then every texture where texture.texel_layout puts it, level 0 first, then the
+    mips, in its storage format."""
+    from .texture import FILTERS, LUT_SRGB8, SRGB8_TABLE, WRAPS, texel_layout
 
+    offsets, total = texel_layout(textures)
     info = _records(len(textures), layouts.TextureInfo)
-    chunks = [np.zeros((1, 4), np.float32)]
-    offset = 1
-    for i, t in enumerate(textures):
-        info["offset"][i] = offset
+    texels = np.zeros(total, np.uint32)
+    texels[LUT_SRGB8:LUT_SRGB8 + 256] = SRGB8_TABLE.view(np.uint32)
+    for i, (t, offset) in enumerate(zip(textures, offsets, strict=True)):
+        info["offset"][i], info["texel_format"][i] = offset, t.texel_format
         info["size"][i] = t.size
         info["mode"][i, :3] = WRAPS.index(t.wrap), FILTERS.index(t.filter), len(t.levels)
-        for level in t.levels:
-            chunks.append(level.reshape(-1, 4))
-            offset += len(chunks[-1])
-    return _words(info), np.concatenate(chunks)
+        for words in t.words():
+            texels[offset:offset + len(words)] = words
+            offset += len(words)
+    return _words(info), texels
 
 
 def pack_lights(lights: list[Light], views: list[ShadowView]) -> np.ndarray:

@@ -5,6 +5,7 @@ capacities and run the frame again; then it reads the outputs back into a Frame.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterable
 
@@ -62,6 +63,12 @@ class Renderer:
     ``cluster_culling``: never set up clusters of 64 consecutive triangles that lie outside
     the view, or that all face away from the camera (back-face culled materials only); same
     pixels; also an attribute.
+
+    One renderer may be shared by threads: ``render``, ``execute``, ``read_buffer`` and
+    ``close`` hold a lock, so calls from several threads run one after another (each frame
+    as it would alone; for frames in parallel use one renderer per thread). ``close()`` (or
+    leaving a ``with`` block) releases the device and everything made on it at once; a
+    closed renderer raises ``RuntimeError`` when used again.
     """
 
     def __init__(self, device: str | None = None, *, vis64: bool | None = None,
@@ -71,6 +78,11 @@ class Renderer:
             raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         if not 1 <= chunk_triangles <= MAX_CHUNK:
             raise ValueError(f"chunk_triangles must be in 1..{MAX_CHUNK}")
+        # serialises the public verbs: a frame's buffers, bind groups and mappings are shared
+        # state, and wgpu-native aborts the process (not an exception) when one thread
+        # reallocates or submits while another's output buffer is still mapped
+        self._lock = threading.RLock()
+        self._closed = False
         self.device, self.info = open_device(select_adapter(device), vis64)
         self.info: DeviceInfo
         self.pipelines = PipelineCache(self.device)
@@ -109,32 +121,53 @@ class Renderer:
         self.close()
 
     def close(self) -> None:
-        """Release every GPU buffer (the device goes with the object)."""
-        self.pool.close()
-        self.executor.close()
-        self._reset_keys()
+        """Release the GPU buffers, bind groups, query set, compiled pipelines and the device,
+        now. Closing again does nothing; any other use afterwards raises ``RuntimeError``."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.executor.close()
+            self.pool.close()
+            self.pipelines.close()
+            self._reset_keys()
+            self.device.destroy()
+            # wgpu-py's GPUDevice refers to itself, so the __del__ that releases the native
+            # device (lavapipe's: ~20 MB with the compiled passes) would wait for the cyclic
+            # garbage collector; _release is what that __del__ calls
+            self.device._release()
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("this Renderer is closed (close() released its device); create a new Renderer")
 
     def invalidate(self) -> None:
         """Make the next frame recompute the world-space vertices (the transform pass), as the
         first frame of a scene does. Frames skip it while the meshes and node transforms
         are those of the last frame; this is for timing a whole frame."""
-        self._world_stale = True
+        with self._lock:
+            self._world_stale = True
 
     @property
     def gpu_bytes(self) -> int:
         """Bytes of GPU buffers wgraster holds right now."""
-        return self.pool.nbytes
+        with self._lock:
+            return self.pool.nbytes
 
     # -- the executor's verbs ----------------------------------------------------------------
     def execute(self, plan: list[Step], reads: Iterable[str] = (),
                 profile: bool = False) -> tuple[dict[str, np.ndarray], dict[str, float]]:
         """Run a plan (``plan.build_plan``, or steps of one's own) on this renderer's buffers;
         returns the ``reads`` buffers as uint8 arrays and the ms per pass."""
-        return self.executor.execute(plan, reads, profile)
+        with self._lock:
+            self._check_open()
+            return self.executor.execute(plan, reads, profile)
 
     def read_buffer(self, name: str, dtype: np.dtype | type = np.uint8) -> np.ndarray:
         """The current contents of buffer ``name`` (``resources.BUFFERS``), viewed as ``dtype``."""
-        return self.executor.read_buffer(name).view(dtype)
+        with self._lock:
+            self._check_open()
+            return self.executor.read_buffer(name).view(dtype)
 
     # -- a frame -----------------------------------------------------------------------------
     def _upload_scene(self, mn: MeshNodes) -> None:
@@ -179,14 +212,19 @@ class Renderer:
             record_capacity=self.record_capacity, list_capacity=self.list_capacity,
             clip_capacity=self.clip_capacity)
 
-    def render(self, scene: Scene, camera: Camera, outputs: Iterable[str] = DEFAULT_OUTPUTS,
+    def render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str] = DEFAULT_OUTPUTS,
                profile: bool = False) -> Frame:
         """Render ``scene`` through ``camera`` and read back ``outputs`` (any of
-        ``OUTPUTS``; all but ``color_linear`` by default). ``frame.timings`` holds ms per pass
-        (GPU timestamps where trustworthy, or with ``profile=True`` wall clock per pass),
-        plus ``total``."""
+        ``OUTPUTS``, or one name as a string; all but ``color_linear`` by default).
+        ``frame.timings`` holds ms per pass (GPU timestamps where trustworthy, or with
+        ``profile=True`` wall clock per pass), plus ``total``."""
+        with self._lock:
+            self._check_open()
+            return self._render(scene, camera, outputs, profile)
+
+    def _render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str], profile: bool) -> Frame:
         t_start = time.perf_counter()
-        outputs = tuple(dict.fromkeys(outputs))
+        outputs = tuple(dict.fromkeys((outputs,) if isinstance(outputs, str) else outputs))
         unknown = [o for o in outputs if o not in OUTPUTS]
         if unknown:
             raise ValueError(f"unknown outputs {unknown}; choose from {OUTPUTS}")

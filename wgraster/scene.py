@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import math
+import numbers
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -16,6 +18,82 @@ from .texture import Texture
 
 _versions = itertools.count(1)
 
+F32_MAX = float(np.finfo(np.float32).max)   # what reaches the GPU is float32: beyond this, inf
+_UNIT_TOLERANCE = 8 * np.finfo(np.float64).eps
+
+
+def _number(value, what: str, minimum: float | None = None) -> float:
+    """``value`` as a float that float32 holds (and >= ``minimum``): TypeError when it is not a
+    number, ValueError when it is out of range."""
+    if type(value) is not float and type(value) is not int:    # (the fast path: every frame)
+        if isinstance(value, np.ndarray) and value.shape == ():
+            value = value[()]
+        if not isinstance(value, numbers.Real):
+            raise TypeError(f"{what} must be a number, got {value!r}")
+    x = float(value)
+    if not (abs(x) <= F32_MAX and (minimum is None or x >= minimum)):
+        bound = "" if minimum is None else f" >= {minimum:g}"
+        raise ValueError(f"{what} must be a finite number{bound} within float32 range, got {value!r}")
+    return x
+
+
+def _flat(value) -> tuple[float, ...]:
+    """``value`` as a flat tuple of floats (empty when it does not convert). A float or a tuple
+    of floats, the forms validation leaves, goes without numpy: it is checked at every frame."""
+    if type(value) is float:
+        return (value,)
+    if type(value) is tuple and all(type(x) is float for x in value):
+        return value
+    try:
+        return tuple(np.asarray(value, dtype=np.float64).reshape(-1).tolist())
+    except (TypeError, ValueError):
+        return ()
+
+
+def _floats(value, what: str) -> tuple[float, float, float]:
+    """``value`` as three floats that float32 holds."""
+    a = _flat(value)
+    if len(a) != 3 or not all(abs(x) <= F32_MAX for x in a):
+        raise ValueError(f"{what} must be three finite numbers within float32 range, got {value!r}")
+    return a
+
+
+def _whole(value, lo: int, hi: int) -> int | None:
+    """``value`` as an int when it is a whole number in lo..hi, else None."""
+    try:
+        i = int(value)
+        return i if i == value and lo <= i <= hi else None
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
+def _unit(v: ArrayLike, what: str) -> tuple[float, float, float]:
+    """``v`` scaled to unit length. A vector already unit to float64 precision is kept bit for
+    bit: validate() runs at every frame, and renormalising could move it by an ulp each time."""
+    a = _flat(v)
+    if len(a) != 3 or not all(math.isfinite(x) for x in a) or not any(a):
+        raise ValueError(f"{what} must be a finite non-zero 3-vector")
+    if abs(math.hypot(*a) - 1) <= _UNIT_TOLERANCE:
+        return a
+    u = np.array(a)
+    n = np.linalg.norm(u)
+    if not 0 < n < np.inf:          # the squares under- or overflow: scale first
+        u = u / np.abs(u).max()
+        n = np.linalg.norm(u)
+    return tuple((u / n).tolist())
+
+
+class _Checked:
+    """Objects whose ``validate()`` runs when they are made and again at every render (the
+    renderer re-validates every material, light, shadow, node and the camera), so that a
+    field changed after construction fails with the error its constructor gives."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        raise NotImplementedError
+
 
 def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Per-vertex normals: the average of the unit normals of the faces sharing each vertex."""
@@ -28,6 +106,36 @@ def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
         n += np.stack([np.bincount(faces[:, k], fn[:, j], len(p)) for j in range(3)], axis=1)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, length, out=np.zeros_like(n), where=length > 0).astype(np.float32)
+
+
+def _check_positions(p: np.ndarray) -> None:
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
+    ok = np.all(np.abs(p) <= F32_MAX, axis=1)
+    if not ok.all():
+        bad = np.flatnonzero(~ok)
+        raise ValueError(f"positions contain NaN or inf, or overflow float32 (vertices {bad[:5].tolist()}...)")
+
+
+def _check_faces(f: np.ndarray, num_vertices: int) -> None:
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise ValueError(f"faces must have shape (M, 3), got {f.shape}")
+    if len(f) == 0 or num_vertices == 0:
+        raise ValueError("mesh is empty: it needs at least one vertex and one face")
+    if not np.issubdtype(f.dtype, np.integer):
+        raise ValueError("faces must hold integer vertex indices")
+    if f.min() < 0 or f.max() >= num_vertices:
+        raise ValueError(f"face indices must be in [0, {num_vertices - 1}], found {f.min()}..{f.max()}")
+
+
+def _check_normals(n: np.ndarray, shape: tuple[int, ...]) -> None:
+    if n.shape != shape or not np.all(np.isfinite(n)):
+        raise ValueError(f"normals must be finite with shape {shape}, got {n.shape}")
+
+
+def _check_uvs(uv: np.ndarray | None, num_vertices: int) -> None:
+    if uv is not None and (uv.shape != (num_vertices, 2) or not np.all(np.isfinite(uv))):
+        raise ValueError(f"uvs must be finite with shape ({num_vertices}, 2)")
 
 
 class Mesh:
@@ -45,44 +153,36 @@ class Mesh:
         """Mark the arrays as edited so the renderer uploads them again."""
         self.version = next(_versions)
 
+    def validate(self) -> None:
+        """Check the arrays as ``from_arrays`` does (finite float32 positions, normals and uvs
+        of the right shapes, faces of integers in range); the renderer runs it whenever it
+        uploads a mesh, so edits made in place (then ``touch()``) are checked too."""
+        _check_positions(self.positions)
+        _check_faces(self.faces, len(self.positions))
+        _check_normals(self.normals, self.positions.shape)
+        _check_uvs(self.uvs, len(self.positions))
+
     @classmethod
     def from_arrays(cls, positions: ArrayLike, faces: ArrayLike, normals: ArrayLike | None = None,
                     uvs: ArrayLike | None = None) -> Mesh:
         """Build a mesh from (N, 3) positions, (M, 3) vertex indices, optional (N, 3) normals
         (averaged face normals when omitted) and optional (N, 2) texture coordinates."""
         p = np.asarray(positions, dtype=np.float64)
-        if p.ndim != 2 or p.shape[1] != 3:
-            raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
-        if not np.all(np.isfinite(p)):
-            bad = np.flatnonzero(~np.all(np.isfinite(p), axis=1))
-            raise ValueError(f"positions contain NaN or inf (vertices {bad[:5].tolist()}...)")
+        _check_positions(p)
         f = np.asarray(faces)
-        if f.ndim != 2 or f.shape[1] != 3:
-            raise ValueError(f"faces must have shape (M, 3), got {f.shape}")
-        if len(f) == 0 or len(p) == 0:
-            raise ValueError("mesh is empty: it needs at least one vertex and one face")
-        if not np.issubdtype(f.dtype, np.integer):
-            if not np.all(np.mod(f, 1) == 0):
-                raise ValueError("faces must hold integer vertex indices")
-        f = f.astype(np.int64)
-        if f.min() < 0 or f.max() >= len(p):
-            raise ValueError(f"face indices must be in [0, {len(p) - 1}], found {f.min()}..{f.max()}")
+        if f.ndim == 2 and not np.issubdtype(f.dtype, np.integer) and np.all(np.mod(f, 1) == 0):
+            f = f.astype(np.int64)      # whole numbers stored as floats
+        _check_faces(f, len(p))
         p32 = p.astype(np.float32)
-        if not np.all(np.isfinite(p32)):
-            raise ValueError("positions overflow float32")
         if normals is None:
             n = vertex_normals(p32, f)
         else:
             n = np.asarray(normals, dtype=np.float32)
-            if n.shape != p.shape or not np.all(np.isfinite(n)):
-                raise ValueError(f"normals must be finite with shape {p.shape}, got {n.shape}")
+            _check_normals(n, p.shape)
             if np.any(np.linalg.norm(n[np.unique(f)], axis=1) == 0):
                 raise ValueError("normals of vertices used by faces must be non-zero")
-        uv = None
-        if uvs is not None:
-            uv = np.asarray(uvs, dtype=np.float32)
-            if uv.shape != (len(p), 2) or not np.all(np.isfinite(uv)):
-                raise ValueError(f"uvs must be finite with shape ({len(p)}, 2)")
+        uv = None if uvs is None else np.asarray(uvs, dtype=np.float32)
+        _check_uvs(uv, len(p))
         return cls(p32, f.astype(np.uint32), n, uv)
 
     @classmethod
@@ -127,7 +227,7 @@ SHADING_MODES = ("flat", "gouraud", "phong")
 
 
 @dataclass
-class Relief:
+class Relief(_Checked):
     """Relief mapping of a material (in shade, per pixel): the height field ``map`` (its red
     channel; ``1 - red`` is the depth below the surface, ``depth`` world units at depth 1) is
     ray-marched with ``linear_steps`` of linear search then ``binary_steps`` of binary search,
@@ -140,17 +240,19 @@ class Relief:
     binary_steps: int = 8
     shadow_steps: int = 16
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
+        """Check (and normalise) the fields; run at construction and at every render."""
         if not isinstance(self.map, Texture):
             raise TypeError("Relief.map must be a wgraster.Texture")
-        if not (np.isfinite(self.depth) and self.depth >= 0):
-            raise ValueError("relief depth must be finite and >= 0")
-        if not (1 <= self.linear_steps <= 256 and 0 <= self.binary_steps <= 32 and 0 <= self.shadow_steps <= 256):
-            raise ValueError("relief steps out of range (linear 1..256, binary 0..32, shadow 0..256)")
+        self.depth = _number(self.depth, "relief depth", 0)
+        steps = (_whole(self.linear_steps, 1, 256), _whole(self.binary_steps, 0, 32), _whole(self.shadow_steps, 0, 256))
+        if None in steps:
+            raise ValueError("relief steps must be whole numbers in range (linear 1..256, binary 0..32, shadow 0..256)")
+        self.linear_steps, self.binary_steps, self.shadow_steps = steps
 
 
 @dataclass
-class Displacement:
+class Displacement(_Checked):
     """Geometric displacement of a material (the tessellate pass, before visibility): every
     face is tessellated into ``tessellation``^2 triangles whose vertices move out along the
     normal by ``scale * red`` of ``map`` (model units): true silhouettes, depth and shadows
@@ -160,17 +262,19 @@ class Displacement:
     scale: float = 0.05
     tessellation: int = 16
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
+        """Check (and normalise) the fields; run at construction and at every render."""
         if not isinstance(self.map, Texture):
             raise TypeError("Displacement.map must be a wgraster.Texture")
-        if not (np.isfinite(self.scale) and self.scale >= 0):
-            raise ValueError("displacement scale must be finite and >= 0")
-        if not 1 <= self.tessellation <= MAX_LEVEL:
-            raise ValueError(f"tessellation (segments per edge) must be in 1..{MAX_LEVEL}")
+        self.scale = _number(self.scale, "displacement scale", 0)
+        level = _whole(self.tessellation, 1, MAX_LEVEL)
+        if level is None:
+            raise ValueError(f"tessellation (segments per edge) must be a whole number in 1..{MAX_LEVEL}")
+        self.tessellation = level
 
 
 @dataclass
-class Material:
+class Material(_Checked):
     """The illumination model of K. Bouatouch's course (Basic Computer Graphics) per surface, in linear RGB:
     ``I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i`` with ``K_A = ka * color``,
     ``K_D = kd * color``, ``K_S = ks * specular``, ``n = shininess``, ``I_E = emission``.
@@ -215,7 +319,9 @@ class Material:
     def uses_textures(self) -> bool:
         return any(t is not None for t in self.maps)
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
+        """Check (and normalise: colours become tuples of floats) the fields, the relief's and
+        the displacement's; run at construction and at every render."""
         for name in ("texture", "specular_map", "bump_map", "normal_map"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), Texture):
                 raise TypeError(f"{name} must be a wgraster.Texture")
@@ -225,28 +331,23 @@ class Material:
             raise TypeError("displacement must be a wgraster.Displacement")
         if self.relief is not None and self.displacement is not None:
             raise ValueError("a material takes relief or displacement, not both (they share one height-map slot)")
-        if not np.isfinite(self.bump_strength):
-            raise ValueError("bump_strength must be finite")
-        if self.shading not in SHADING_MODES:
+        for detail in (self.relief, self.displacement):
+            if detail is not None:
+                detail.validate()
+        self.bump_strength = _number(self.bump_strength, "bump_strength")
+        if not isinstance(self.shading, str) or self.shading not in SHADING_MODES:
             raise ValueError(f"shading must be one of {SHADING_MODES}, got {self.shading!r}")
-        for name in ("color", "specular", "emission"):
-            v = np.asarray(getattr(self, name), dtype=np.float64)
-            if v.shape != (3,) or not np.all(np.isfinite(v)):
-                raise ValueError(f"{name} must be three finite numbers")
-        for name in ("ka", "kd", "ks", "shininess"):
-            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
-                raise ValueError(f"{name} must be a finite number >= 0")
-
-
-def _unit(v: ArrayLike, what: str) -> tuple[float, float, float]:
-    a = np.asarray(v, dtype=np.float64).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
-        raise ValueError(f"{what} must be a finite non-zero 3-vector")
-    return tuple(a / np.linalg.norm(a))
+        self.color = _floats(self.color, "color")
+        self.specular = _floats(self.specular, "specular")
+        self.emission = _floats(self.emission, "emission")
+        self.ka = _number(self.ka, "ka", 0)
+        self.kd = _number(self.kd, "kd", 0)
+        self.ks = _number(self.ks, "ks", 0)
+        self.shininess = _number(self.shininess, "shininess", 0)
 
 
 @dataclass
-class Shadow:
+class Shadow(_Checked):
     """Shadow-map settings of a light. ``resolution``: texels per side of each map (a point
     light has six); ``pcf``: percentage-closer filter width in texels (1 = hard shadows);
     ``normal_offset`` and ``light_offset``: how far, in texels, a lookup is moved off the
@@ -258,35 +359,53 @@ class Shadow:
     normal_offset: float = 1.0
     light_offset: float = 1.5
 
-    def __post_init__(self) -> None:
-        if not (16 <= self.resolution <= 8192 and self.resolution % 16 == 0):
+    def validate(self) -> None:
+        """Check (and normalise) the fields; run at construction and at every render."""
+        resolution = _whole(self.resolution, 16, 8192)
+        if resolution is None or resolution % 16:
             raise ValueError("shadow resolution must be a multiple of 16 in 16..8192")
-        if not (1 <= self.pcf <= 15):
-            raise ValueError("pcf kernel width must be in 1..15")
-        if not (np.isfinite(self.normal_offset) and np.isfinite(self.light_offset)):
-            raise ValueError("shadow offsets must be finite")
+        pcf = _whole(self.pcf, 1, 15)
+        if pcf is None:
+            raise ValueError("pcf kernel width must be a whole number in 1..15")
+        self.resolution, self.pcf = resolution, pcf
+        self.normal_offset = _number(self.normal_offset, "shadow normal_offset")
+        self.light_offset = _number(self.light_offset, "shadow light_offset")
 
 
 def _shadow(value: bool | Shadow | None) -> Shadow | None:
+    """A light's ``shadow`` field as a validated Shadow, or None."""
     if value is True:
         return Shadow()
     if value is False or value is None:
         return None
     if not isinstance(value, Shadow):
         raise TypeError("shadow must be True, False or a wgraster.Shadow")
+    value.validate()
     return value
 
 
+def _check_emitter(light: Light) -> None:
+    """The fields every light has: colour and intensity (and a shadow but for ambient ones)."""
+    light.color = _floats(light.color, "light color")
+    light.intensity = _number(light.intensity, "light intensity")
+    if not isinstance(light, AmbientLight):
+        light.shadow = _shadow(light.shadow)
+
+
 @dataclass
-class AmbientLight:
+class AmbientLight(_Checked):
     """Constant light ``I_AL = color * intensity`` reaching every point."""
 
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     intensity: float = 1.0
 
+    def validate(self) -> None:
+        """Check (and normalise) the fields; run at construction and at every render."""
+        _check_emitter(self)
+
 
 @dataclass
-class DirectionalLight:
+class DirectionalLight(_Checked):
     """Light travelling along ``direction`` (towards the scene), as from the sun."""
 
     direction: tuple[float, float, float] = (0.0, -1.0, 0.0)
@@ -294,13 +413,15 @@ class DirectionalLight:
     intensity: float = 1.0
     shadow: bool | Shadow = False
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
+        """Check (and normalise: ``direction`` becomes unit) the fields; run at construction
+        and at every render."""
         self.direction = _unit(self.direction, "direction")
-        self.shadow = _shadow(self.shadow)
+        _check_emitter(self)
 
 
 @dataclass
-class PointLight:
+class PointLight(_Checked):
     """Light emitted in all directions from ``position``; ``falloff=True`` divides by d^2."""
 
     position: tuple[float, float, float] = (0.0, 5.0, 0.0)
@@ -309,12 +430,14 @@ class PointLight:
     falloff: bool = True
     shadow: bool | Shadow = False
 
-    def __post_init__(self) -> None:
-        self.shadow = _shadow(self.shadow)
+    def validate(self) -> None:
+        """Check (and normalise) the fields; run at construction and at every render."""
+        self.position = _floats(self.position, "light position")
+        _check_emitter(self)
 
 
 @dataclass
-class SpotLight:
+class SpotLight(_Checked):
     """A point light restricted to a cone around ``direction``: full intensity within
     ``inner_angle`` of the axis, none beyond ``outer_angle`` (degrees, half-angles), a smooth
     step between, times ``cos(angle)^exponent``."""
@@ -329,15 +452,21 @@ class SpotLight:
     falloff: bool = True
     shadow: bool | Shadow = False
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
+        """Check (and normalise: ``direction`` becomes unit) the fields; run at construction
+        and at every render."""
+        self.position = _floats(self.position, "light position")
         self.direction = _unit(self.direction, "direction")
-        self.shadow = _shadow(self.shadow)
+        _check_emitter(self)
+        self.inner_angle = _number(self.inner_angle, "inner_angle")
+        self.outer_angle = _number(self.outer_angle, "outer_angle")
         if not (0 <= self.inner_angle <= self.outer_angle < 90):
             raise ValueError("need 0 <= inner_angle <= outer_angle < 90 degrees")
+        self.exponent = _number(self.exponent, "spot exponent")
 
 
 @dataclass
-class AreaLight:
+class AreaLight(_Checked):
     """A one-sided emitting rectangle or disc centred at ``position`` and facing
     ``direction``, with radiance ``color * intensity``: the course's area light, "capable of
     generating soft shadows". ``size`` is the disc's diameter, or the rectangle's
@@ -356,26 +485,34 @@ class AreaLight:
     tangent: tuple[float, float, float] = (1.0, 0.0, 0.0)
     shadow: bool | Shadow = False
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
+        """Check (and normalise: ``direction`` and ``tangent`` become unit and orthogonal,
+        ``size`` a float or a pair) the fields; run at construction and at every render."""
+        self.position = _floats(self.position, "light position")
         self.direction = _unit(self.direction, "direction")
-        if self.shape not in ("rect", "disc"):
+        if not isinstance(self.shape, str) or self.shape not in ("rect", "disc"):
             raise ValueError("shape must be 'rect' or 'disc'")
-        size = np.asarray(self.size, dtype=np.float64).reshape(-1)
-        if self.shape == "disc" and size.size != 1:
+        size = _flat(self.size)
+        if self.shape == "disc" and len(size) != 1:
             raise ValueError("a disc light's size is one number (its diameter)")
-        size = np.broadcast_to(size, (2,))
-        if not np.all(np.isfinite(size) & (size > 0)):
-            raise ValueError("area light size must be positive")
-        self.size = tuple(size) if self.shape == "rect" else float(size[0])
-        t = np.asarray(self.tangent, dtype=np.float64)
-        t = t - np.dot(t, self.direction) * np.asarray(self.direction)
-        if np.linalg.norm(t) < 1e-9:
-            raise ValueError("tangent must not be parallel to direction")
-        self.tangent = _unit(t, "tangent")
-        if int(self.samples) != self.samples or not 1 <= self.samples <= 32:
+        if len(size) not in (1, 2) or not all(0 < x <= F32_MAX for x in size):
+            raise ValueError("area light size must be positive: one or two numbers within float32 range, "
+                             f"got {self.size!r}")
+        self.size = size[0] if self.shape == "disc" else (size * 2)[:2]
+        d, t = self.direction, _unit(self.tangent, "tangent")
+        for _ in range(3):      # Gram-Schmidt until orthogonal to float64 precision (then kept)
+            if abs(t[0] * d[0] + t[1] * d[1] + t[2] * d[2]) <= _UNIT_TOLERANCE:
+                break
+            t = np.asarray(t) - np.dot(t, d) * np.asarray(d)
+            if np.linalg.norm(t) < 1e-9:
+                raise ValueError("tangent must not be parallel to direction")
+            t = _unit(t, "tangent")
+        self.tangent = t
+        samples = _whole(self.samples, 1, 32)
+        if samples is None:
             raise ValueError("samples (per side) must be a whole number in 1..32")
-        self.samples = int(self.samples)
-        self.shadow = _shadow(self.shadow)
+        self.samples = samples
+        _check_emitter(self)
 
     @property
     def area(self) -> float:
@@ -393,7 +530,7 @@ def direct_lights(lights: Iterable[Light]) -> list[Light]:
 
 
 @dataclass(eq=False)
-class Node:
+class Node(_Checked):
     """A scene-graph node: a local transform relative to its parent, optionally a mesh."""
 
     mesh: Mesh | None = None
@@ -402,10 +539,24 @@ class Node:
     parent: Node | None = None
     name: str = ""
 
-    def __post_init__(self) -> None:
-        t = np.asarray(self.transform, dtype=np.float64)
-        if t.shape != (4, 4) or not np.all(np.isfinite(t)):
-            raise ValueError("a node transform must be a finite 4x4 matrix")
+    def validate(self) -> None:
+        """Check the fields (not the material's: materials are shared, ``Scene.validate``
+        checks each once) and make ``transform`` a float64 array; run at construction and
+        at every render."""
+        if self.mesh is not None and not isinstance(self.mesh, Mesh):
+            raise TypeError(f"a node's mesh must be a wgraster.Mesh or None, got {type(self.mesh).__name__}")
+        if not isinstance(self.material, Material):
+            raise TypeError(f"a node's material must be a wgraster.Material, got {type(self.material).__name__}")
+        if self.parent is not None and not isinstance(self.parent, Node):
+            raise TypeError(f"a node's parent must be a wgraster.Node or None, got {type(self.parent).__name__}")
+        try:
+            t = np.asarray(self.transform, dtype=np.float64)
+        except (TypeError, ValueError):
+            t = np.zeros(0)
+        if t.shape != (4, 4):
+            raise ValueError(f"node {self.name or '?'}: a node transform must be a 4x4 matrix, got shape {t.shape}")
+        if not np.isfinite(t).all():
+            raise ValueError(f"node {self.name or '?'} has a non-finite or singular transform")
         self.transform = t
 
     def world_transform(self) -> np.ndarray:
@@ -465,6 +616,24 @@ class Scene:
         self.nodes.append(node)
         return node
 
+    def validate(self) -> None:
+        """Run ``validate()`` on every light (and its shadow), node and mesh node's material:
+        the renderer calls this at every render, so that objects changed since they were
+        made fail with the errors their constructors give."""
+        for light in self.lights:
+            if not isinstance(light, LIGHT_TYPES):
+                raise TypeError(f"scene.lights holds a {type(light).__name__}, not a light")
+            light.validate()
+        materials = {}
+        for node in self.nodes:
+            if not isinstance(node, Node):
+                raise TypeError(f"scene.nodes holds a {type(node).__name__}, not a wgraster.Node")
+            node.validate()
+            if node.mesh is not None:
+                materials[id(node.material)] = node.material
+        for material in materials.values():
+            material.validate()
+
     def group(self, transform: ArrayLike | None = None, parent: Node | None = None,
               name: str = "") -> Node:
         """Add an empty node that other nodes can use as their parent."""
@@ -473,8 +642,10 @@ class Scene:
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """A sphere around all meshes: the centre of ``bounds()`` and the distance from it to
-        the farthest vertex (plus the largest geometric displacement). For framing a camera
-        (``Camera.framing``); not cached, it visits every vertex."""
+        the farthest vertex (plus the largest geometric displacement), at least one float32
+        step at the centre (finer, float32 world positions do not resolve). For framing a
+        camera (``Camera.framing``) at any scale; not cached, it visits every vertex. A
+        scene whose vertices all lie at one point has nothing to frame: ValueError."""
         lo, hi = self.bounds()
         if not np.all(np.isfinite(lo)):
             raise ValueError("the scene has no mesh to frame")
@@ -485,12 +656,15 @@ class Scene:
                 m = node.world_transform()
                 p = self._world_positions(node, m)
                 radius = max(radius, float(np.linalg.norm(p - centre, axis=1).max()) + self._pad(node, m))
-        return centre, max(radius, 1e-6)
+        if radius == 0:
+            raise ValueError("the scene has nothing to frame: all its vertices lie at one point")
+        return centre, max(radius, float(np.spacing(np.float32(np.abs(centre).max()))))
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds of all meshes (grown by the largest displacement of
         geometrically displaced ones)."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        live = {}       # the cache keeps only the nodes still in the scene
         for node in self.nodes:
             if node.mesh is None:
                 continue
@@ -500,9 +674,10 @@ class Scene:
             if cached is None or cached[0] != key:
                 p = self._world_positions(node, m)
                 cached = (key, p.min(0), p.max(0))
-                self._vertex_bounds[id(node)] = cached
+            live[id(node)] = cached
             pad = self._pad(node, m)
             lo, hi = np.minimum(lo, cached[1] - pad), np.maximum(hi, cached[2] + pad)
+        self._vertex_bounds = live
         return lo, hi
 
     @staticmethod

@@ -58,41 +58,43 @@ def preprocess(name: str, defines: frozenset[str] = frozenset(), root: Traversab
 def preprocess_source(text: str, defines: frozenset[str] = frozenset(), root: Traversable = SHADER_DIR,
                       origin: str = "<source>") -> str:
     """The same for WGSL source text (for example a custom pass that imports shared files)."""
-    seen: set[str] = set()
     out: list[str] = []
-    names = {d.partition("=")[0] for d in defines}
-
-    def include(source: str, path: str) -> None:
-        active: list[bool] = []  # one entry per open #if: whether its branch is kept
-        for lineno, line in enumerate(source.splitlines(), 1):
-            m = _DIRECTIVE.match(line)
-            keep = all(active)
-            if m is None:
-                if keep:
-                    out.append(line)
-                continue
-            word, arg = m.groups()
-            if word == "ifdef":
-                active.append(arg in names)
-            elif word == "ifndef":
-                active.append(arg not in names)
-            elif word == "else":
-                if not active:
-                    raise ShaderError(f"{path}:{lineno}: #else without #ifdef")
-                active[-1] = not active[-1]
-            elif word == "endif":
-                if not active:
-                    raise ShaderError(f"{path}:{lineno}: #endif without #ifdef")
-                active.pop()
-            elif keep and arg not in seen:  # import
-                seen.add(arg)
-                shared = root / "shared" / f"{arg}.wgsl"
-                include(_read(shared), str(shared))
-        if active:
-            raise ShaderError(f"{path}: unterminated #ifdef")
-
-    include(text, origin)
+    _include(text, origin, {d.partition("=")[0] for d in defines}, root, set(), out)
     return "\n".join(out) + "\n"
+
+
+def _include(source: str, path: str, names: set[str], root: Traversable, seen: set[str], out: list[str]) -> None:
+    """Append the lines of ``source`` that ``names`` keep to ``out``, each import not in
+    ``seen`` inlined once. (A module-level function: a nested recursive one refers to itself,
+    so every preprocessed pass would leave a reference cycle holding its whole source for the
+    garbage collector.)"""
+    active: list[bool] = []  # one entry per open #if: whether its branch is kept
+    for lineno, line in enumerate(source.splitlines(), 1):
+        m = _DIRECTIVE.match(line)
+        keep = all(active)
+        if m is None:
+            if keep:
+                out.append(line)
+            continue
+        word, arg = m.groups()
+        if word == "ifdef":
+            active.append(arg in names)
+        elif word == "ifndef":
+            active.append(arg not in names)
+        elif word == "else":
+            if not active:
+                raise ShaderError(f"{path}:{lineno}: #else without #ifdef")
+            active[-1] = not active[-1]
+        elif word == "endif":
+            if not active:
+                raise ShaderError(f"{path}:{lineno}: #endif without #ifdef")
+            active.pop()
+        elif keep and arg not in seen:  # import
+            seen.add(arg)
+            shared = root / "shared" / f"{arg}.wgsl"
+            _include(_read(shared), str(shared), names, root, seen, out)
+    if active:
+        raise ShaderError(f"{path}: unterminated #ifdef")
 
 
 def bindings(code: str, origin: str = "<source>") -> dict[str, BindingDecl]:
@@ -142,6 +144,10 @@ class PipelineCache:
             self._pipelines[key] = pipeline
             self.compiled += 1
         return pipeline
+
+    def close(self) -> None:
+        """Drop every compiled pipeline (their GPU objects are released with them)."""
+        self._pipelines.clear()
 
     def _layout(self, code: str) -> wgpu.GPUPipelineLayout:
         """An explicit layout from the declarations, so a variant that leaves a binding unused

@@ -54,7 +54,8 @@ def shadow_views(scene: Scene) -> list[ShadowView]:
     if not np.all(np.isfinite(lo)):
         return []
     centre = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+    # a point-like scene still gets a map: the float32 spacing at its centre, not a fixed floor
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, float(np.spacing(np.float32(np.abs(centre).max()))))
     views: list[ShadowView] = []
     for i, light in enumerate(direct):
         s = light.shadow

@@ -19,6 +19,7 @@
 #import dispatch
 #import grids
 #import planes
+#import scaled
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> chunk: Chunk;
@@ -49,7 +50,7 @@ fn outside_view(centre: vec3f, radius: f32) -> bool {
 // The sphere lies wholly on the negative side of clip-space plane p (p . (x, 1) >= 0 inside).
 fn outside_plane(p: vec4f, centre: vec3f, radius: f32) -> bool {
     let d = dot(p.xyz, centre) + p.w;
-    let reach = radius * length(p.xyz) * 1.0001 + 1e-6 * (length(p.xyz) * (length(centre) + radius) + abs(p.w));
+    let reach = radius * length(p.xyz) * 1.0001 + 1e-6 * (length(p.xyz) * (vector_length(centre) + radius) + abs(p.w));
     return d < -reach;
 }
 
@@ -59,14 +60,14 @@ fn back_facing(c: Cluster, centre: vec3f, radius: f32, model: mat4x4f) -> bool {
     if (c.cone.w < NO_CONE + 0.5) {
         return false;
     }
-    let axis = normalize((model * vec4f(c.cone.xyz, 0.0)).xyz);
+    let axis = unit_vector((model * vec4f(c.cone.xyz, 0.0)).xyz);
     // direction from the eye to the cluster: through its centre (perspective) or the view
     // direction (orthographic), and the sphere's angular radius seen along it
     var dir = frame.forward.xyz;
     var spread = 0.0;
     if (frame.eye.w > 0.5) {
         let v = centre - frame.eye.xyz;
-        let dist = length(v);
+        let dist = vector_length(v);
         if (dist <= radius) {
             return false;
         }
@@ -97,7 +98,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let centre = (model * vec4f(cl.sphere.xyz, 1.0)).xyz;
     // the sphere's radius in world space: times the uniform scale, or a bound on the largest
     // stretch of a general affine map (its Frobenius norm)
-    let frobenius = length(vec3f(length(model[0].xyz), length(model[1].xyz), length(model[2].xyz)));
+    // (lengths of prescaled vectors, scaled.wgsl: the squares leave float32 range for scales
+    // far from 1 that float32 holds, and a radius of 0 would cull visible clusters)
+    let frobenius = vector_length(vec3f(vector_length(model[0].xyz), vector_length(model[1].xyz),
+                                        vector_length(model[2].xyz)));
     let radius = cl.sphere.w * select(frobenius, scale, scale > 0.0);
     // only finite bounds decide: setup must still see, and report, non-finite vertices
     var keep = cl.cone.w < NO_BOUNDS + 0.5 || !finite(vec4f(centre, radius)) || radius > 1e30 ||

@@ -32,6 +32,7 @@
 #import dispatch
 #import color
 #import fixed
+#import scaled
 #import shadow
 #import shadow_buffer
 #import texture
@@ -149,12 +150,15 @@ fn load_triangle(tri: u32) -> Tri {
         t.n1 = b1.xyz;
         t.n2 = b2.xyz;
     }
-    let e1 = t.p1 - t.p0;
-    let e2 = t.p2 - t.p0;
+    // The edges prescaled by k (scaled.wgsl): g and gg grow as the scene's scale squared and
+    // to the fourth; the dual basis, proportional to 1 / scale, is scaled back by k.
+    let k = prescale(max(abs(t.p1 - t.p0), abs(t.p2 - t.p0)));
+    let e1 = (t.p1 - t.p0) * k;
+    let e2 = (t.p2 - t.p0) * k;
     let g = cross(e1, e2);
     let gg = dot(g, g);
-    t.m1 = cross(e2, g) / gg;
-    t.m2 = cross(g, e1) / gg;
+    t.m1 = cross(e2, g) / gg * k;
+    t.m2 = cross(g, e1) / gg * k;
     t.face_n = g * (inverseSqrt(gg) * select(1.0, -1.0, instances[inst].mirrored != 0u));
     t.double_sided = materials[t.mi].double_sided != 0u;
     t.lit = materials[t.mi].lit;

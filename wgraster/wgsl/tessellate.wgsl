@@ -14,6 +14,7 @@
 #import types
 #import dispatch
 #import texture
+#import scaled
 #import surface
 
 struct TessVertex {
@@ -91,8 +92,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let out = params.first_generated + k;
     let m = materials[instances[vert_instance[out]].material];
     let uv = vec2f(v.p.w, v.n.w);
-    // the face normal where the vertex normals cancel out
-    let face = normalize(cross(b.p.xyz - a.p.xyz, c.p.xyz - a.p.xyz));
+    // the face normal where the vertex normals cancel out (of prescaled edges, scaled.wgsl)
+    let ke = prescale(max(abs(b.p.xyz - a.p.xyz), abs(c.p.xyz - a.p.xyz)));
+    let face = normalize(cross((b.p.xyz - a.p.xyz) * ke, (c.p.xyz - a.p.xyz) * ke));
     let n = select(face, normalize(v.n.xyz), dot(v.n.xyz, v.n.xyz) > 1e-20);
     let frame = tangent_frame(a.p.xyz, b.p.xyz, c.p.xyz, vec2f(a.p.w, a.n.w), vec2f(b.p.w, b.n.w),
                               vec2f(c.p.w, c.n.w));

@@ -10,6 +10,7 @@
 // SINGLE_INSTANCE: the scene has one mesh node.
 #import types
 #import dispatch
+#import scaled
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> positions: array<vec4f>;
@@ -31,7 +32,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let inst = vert_instance[v];
 #endif
     let w = instances[inst].model * vec4f(positions[v].xyz, 1.0);
-    let n = (instances[inst].normal_matrix * vec4f(normals[v].xyz, 0.0)).xyz;
+    // prescaled (scaled.wgsl): the normal matrix of a node scaled by s scales normals by 1 / s
+    let m = (instances[inst].normal_matrix * vec4f(normals[v].xyz, 0.0)).xyz;
+    let n = m * prescale(m);
     let len = length(n);
     world_pos[v] = vec4f(w.xyz, 1.0);
     world_normal[v] = vec4f(select(vec3f(0.0), n / len, len > 0.0), 0.0);

@@ -4,6 +4,9 @@
 // scaled by its shadow-map visibility and relief self-shadowing. Needs `lights`, `frame`,
 // `shadow_views`, `textures` and `texels` declared by the including pass, and shadow.wgsl's
 // `shadow_texel` (shadow_buffer.wgsl's, which reads `shadow_maps`, in wgraster's passes).
+// Distances are taken of prescaled vectors (scaled.wgsl), so 1 / d^2 neither overflows nor
+// underflows at any scale float32 positions hold.
+#import scaled
 
 // Light reaching point p from light li: unit direction towards the light and intensity.
 // (Lights are read field by field: a CPU backend gathers every field of a struct copy.)
@@ -21,12 +24,14 @@ fn incident(li: u32, p: vec3f) -> Incident {
     if (lights[li].kind == LIGHT_DIRECTIONAL) {
         return Incident(-lights[li].direction.xyz, lights[li].color.rgb);
     }
-    let d = lights[li].position.xyz - p;
-    let dist = max(length(d), 1e-20);
+    let to_light = lights[li].position.xyz - p;
+    let k = prescale(to_light);
+    let d = to_light * k;
+    let dist = max(length(d), 1e-20);       // the clamp only for d = 0 (else |d| >= 1)
     let dir = d / dist;
     var intensity = lights[li].color.rgb;
     if (lights[li].params.w > 0.5) {
-        intensity = intensity / (dist * dist);
+        intensity = intensity / (dist * dist) * k * k;
     }
 #ifdef SPOT_LIGHTS
     if (lights[li].kind == LIGHT_SPOT) {
@@ -49,7 +54,7 @@ fn phong_lobe(vr: f32, n: f32) -> f32 {
 // Direction from p towards the viewer.
 fn view_dir(p: vec3f) -> vec3f {
     if (frame.eye.w > 0.5) {
-        return normalize(frame.eye.xyz - p);
+        return unit_vector(frame.eye.xyz - p);
     }
     return -frame.forward.xyz;
 }
@@ -90,8 +95,10 @@ fn area_light(m: Lit, li: u32, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
     var c = vec3f(0.0);
     for (var j = 0u; j < count; j++) {
         for (var i = 0u; i < count; i++) {
-            let d = area_sample(li, i, j) - p;
-            let dist2 = max(dot(d, d), 1e-20);
+            let to_sample = area_sample(li, i, j) - p;
+            let k = prescale(to_sample);
+            let d = to_sample * k;
+            let dist2 = max(dot(d, d), 1e-20);      // the clamp only for d = 0 (else |d| >= 1)
             let dir = d * inverseSqrt(dist2);
             let emit = dot(-dir, lights[li].direction.xyz);
             let ndl = dot(n, dir);
@@ -100,7 +107,7 @@ fn area_light(m: Lit, li: u32, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
             }
             let r = 2.0 * ndl * n - dir;
             let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
-            c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * (emit * weight / dist2);
+            c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * (emit * weight / dist2 * k * k);
         }
     }
     return c * lights[li].color.rgb;
@@ -144,7 +151,7 @@ fn illuminate(m: Lit, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     for (var i = 0u; i < light_count(); i++) {
 #ifdef AREA_LIGHTS
         if (lights[i].kind == LIGHT_AREA) {
-            let to_light = normalize(lights[i].position.xyz - ps);
+            let to_light = unit_vector(lights[i].position.xyz - ps);
             c += area_light(m, i, p, n, v) * light_visibility(i, ps, ng, to_light);
             continue;
         }

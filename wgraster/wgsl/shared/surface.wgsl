@@ -3,24 +3,33 @@
 // perturbed normal, tangent-space normal maps, and relief mapping (ray-marching a height
 // field: linear then binary search, and self-shadowing towards each light). Needs
 // texture.wgsl.
+#import scaled
 
-// dP/du and dP/dv of a triangle (world units per uv unit) from its positions and uvs.
+// dP/du and dP/dv of a triangle (world units per uv unit) from its positions and uvs, both
+// times the power of two `scale` (scaled.wgsl) that brings their largest component into
+// [1, 2): their cross product and squared lengths grow as the scene's scale squared and
+// to the fourth.
 struct TangentFrame {
     pu: vec3f,
     pv: vec3f,
+    scale: f32,
     ok: bool,               // false when the uvs are degenerate
 }
 
 fn tangent_frame(p0: vec3f, p1: vec3f, p2: vec3f, t0: vec2f, t1: vec2f, t2: vec2f) -> TangentFrame {
-    let e1 = p1 - p0;
-    let e2 = p2 - p0;
+    let k = prescale(max(abs(p1 - p0), abs(p2 - p0)));
+    let e1 = (p1 - p0) * k;
+    let e2 = (p2 - p0) * k;
     let d1 = t1 - t0;
     let d2 = t2 - t0;
     let det = d1.x * d2.y - d2.x * d1.y;
     if (abs(det) < 1e-20) {
-        return TangentFrame(vec3f(0.0), vec3f(0.0), false);
+        return TangentFrame(vec3f(0.0), vec3f(0.0), 1.0, false);
     }
-    return TangentFrame((e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det, true);
+    let pu = (e1 * d2.y - e2 * d1.y) / det;
+    let pv = (e2 * d1.x - e1 * d2.x) / det;
+    let kt = prescale(max(abs(pu), abs(pv)));
+    return TangentFrame(pu * kt, pv * kt, k * kt, true);
 }
 
 // Height B(u, v) of a bump / relief map: its red channel, bilinear on level 0.
@@ -35,19 +44,23 @@ fn bump_normal(map: i32, strength: f32, uv: vec2f, n: vec3f, f: TangentFrame) ->
     let size = vec2f(textures[map].size);
     let du = vec2f(1.0 / size.x, 0.0);
     let dv = vec2f(0.0, 1.0 / size.y);
-    let bu = strength * (height(map, uv + du) - height(map, uv - du)) / (2.0 * du.x);
-    let bv = strength * (height(map, uv + dv) - height(map, uv - dv)) / (2.0 * dv.y);
+    // B_u, B_v in the frame's scale
+    let bu = strength * (height(map, uv + du) - height(map, uv - du)) / (2.0 * du.x) * f.scale;
+    let bv = strength * (height(map, uv + dv) - height(map, uv - dv)) / (2.0 * dv.y) * f.scale;
     let c = cross(f.pu, f.pv);
     let s = select(-1.0, 1.0, dot(c, n) >= 0.0);
     return normalize(n * length(c) + s * (bu * cross(n, f.pv) - bv * cross(n, f.pu)));
 }
 
-// Tangent-space normal map (rgb = (n + 1) / 2; x along P_u, y along P_v, z along n).
+// Tangent-space normal map (rgb = (n + 1) / 2; x along P_u, y along P_v, z along n). n itself
+// where the texel has no direction (0.5 grey, or a filtered average of opposite normals),
+// as an interpolated vertex normal that cancels out falls back to the face normal.
 fn mapped_normal(map: i32, uv: vec2f, duvdx: vec2f, duvdy: vec2f, n: vec3f, f: TangentFrame) -> vec3f {
     let t = normalize(f.pu - n * dot(n, f.pu));
     let b = cross(n, t) * select(-1.0, 1.0, dot(cross(n, t), f.pv) >= 0.0);
     let m = sample_texture(map, uv, duvdx, duvdy).rgb * 2.0 - 1.0;
-    return normalize(t * m.x + b * m.y + n * m.z);
+    let mapped = t * m.x + b * m.y + n * m.z;
+    return select(n, normalize(mapped), dot(mapped, mapped) > 1e-20);
 }
 
 // The uv offset of a world-space tangential vector w: solves w = P_u du + P_v dv.
@@ -56,7 +69,7 @@ fn to_uv(w: vec3f, f: TangentFrame) -> vec2f {
     let b = dot(f.pu, f.pv);
     let c = dot(f.pv, f.pv);
     let r = vec2f(dot(f.pu, w), dot(f.pv, w));
-    return vec2f(c * r.x - b * r.y, a * r.y - b * r.x) / (a * c - b * b);
+    return vec2f(c * r.x - b * r.y, a * r.y - b * r.x) / (a * c - b * b) * f.scale;
 }
 
 // Where relief mapping found the view ray's first hit; read by relief_visibility.

@@ -91,10 +91,10 @@ struct Material {
                             // (world units), z: relief shadow steps
 }
 
-// One texture: linear RGBA float texels with a mip chain.
+// One texture: a mip chain of texels stored as texel_format says (texture.wgsl).
 struct TextureInfo {
-    offset: u32,            // first texel of level 0 in texels[]
-    _pad: u32,
+    offset: u32,            // first u32 word of level 0 in texels[]
+    texel_format: u32,      // TEXELS_RGBA32F / TEXELS_RGBA16F / TEXELS_UNORM8 / TEXELS_SRGB8
     size: vec2u,            // level 0 width, height
     mode: vec4u,            // x: wrap, y: filter, z: mip levels
 }
