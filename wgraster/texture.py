@@ -1,7 +1,7 @@
 """Textures: images (numpy arrays or files) turned into mip chains for the shade pass's own
 sampler (wgsl/shared/texture.wgsl), stored compactly: 8-bit images as one u32 per texel (sRGB
-or linear bytes, decoded in the shader through float32 tables that hold the host's values),
-others as linear half or single floats."""
+bytes decoded in the shader through a table of the host's float32 values, linear bytes as
+k / 255), others as linear half or single floats."""
 
 from __future__ import annotations
 
@@ -25,7 +25,6 @@ TEXELS_SRGB8 = 3        # one word; r, g, b bytes sRGB-encoded, alpha k / 255
 # texels[] opens with the table of sRGB bytes' linear values (256 float32 words)
 LUT_SRGB8 = 0
 _FIRST_WORD = LUT_SRGB8 + 256
-_WORDS = {TEXELS_RGBA32F: 4, TEXELS_RGBA16F: 2, TEXELS_UNORM8: 1, TEXELS_SRGB8: 1}
 _STORED = {TEXELS_RGBA32F: np.dtype("<f4"), TEXELS_RGBA16F: np.dtype("<f2"), TEXELS_UNORM8: np.dtype(np.uint8),
            TEXELS_SRGB8: np.dtype(np.uint8)}
 HALF_MAX = 65504.0      # the largest finite half float
@@ -48,29 +47,31 @@ _BINS = 4096
 _SRGB8_BIN = np.searchsorted(_SRGB8_EDGES, np.arange(_BINS) / _BINS).astype(np.uint8)
 
 
-def _halve(a: np.ndarray, axis: int) -> np.ndarray:
-    """``a`` box-filtered along ``axis`` from n to m = n // 2 samples (n > 1), in float64:
-    output i averages the input span [i n / m, (i + 1) n / m), partial texels by their overlap.
-    That is texels 2i, 2i + 1 for even n; for odd n, 2i, 2i + 1, 2i + 2 weighted 1 - i / m, 1,
-    (i + 1) / m over n / m, so that every level covers the whole image."""
+def _halve(a: np.ndarray, axis: int, dtype: type) -> np.ndarray:
+    """``a`` box-filtered along ``axis`` from n to m = n // 2 samples (n > 1), computed in
+    ``dtype``: output i averages the input span [i n / m, (i + 1) n / m), partial texels by
+    their overlap. That is texels 2i, 2i + 1 for even n; for odd n, 2i, 2i + 1, 2i + 2 weighted
+    1 - i / m, 1, (i + 1) / m over n / m, so that every level covers the whole image."""
     n = a.shape[axis]
     m = n // 2
     a = np.moveaxis(a, axis, 0)
     if n % 2 == 0:
-        out = np.add(a[0::2], a[1::2], dtype=np.float64)
+        out = np.add(a[0::2], a[1::2], dtype=dtype)
         out *= 0.5
     else:
-        i = np.arange(m, dtype=np.float64).reshape((m,) + (1,) * (a.ndim - 1))
-        out = ((1 - i / m) * a[0:n - 1:2] + a[1::2] + ((i + 1) / m) * a[2::2]) / (n / m)
+        i = np.arange(m, dtype=dtype).reshape((m,) + (1,) * (a.ndim - 1))
+        out = ((1 - i / m) * a[0:n - 1:2] + a[1::2] + ((i + 1) / m) * a[2::2]) / dtype(n / m)
     return np.moveaxis(out, 0, axis)
 
 
-def _downsample(img: np.ndarray) -> np.ndarray:
+def _downsample(img: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     """Next mip level of a float32 (H, W, 4) level, box-filtered in linear space; sizes halve
-    with floor (as the shader's level_size), at least 1."""
+    with floor (as the shader's level_size), at least 1. In float64 each float32 output is the
+    correctly rounded box filter of the level before; float32 (twice as fast) is as good for
+    levels that are stored in 8 or 16 bits."""
     for axis in (0, 1):
         if img.shape[axis] > 1:
-            img = _halve(img, axis)
+            img = _halve(img, axis, dtype)
     return img.astype(np.float32)
 
 
@@ -122,9 +123,13 @@ class Texture:
     for other images): linear float32. The scene's textures must fit one storage binding
     (128 MiB on lavapipe: a 4,096^2 rgba8 texture with mips takes 85 MiB).
 
+    On lavapipe an sRGB rgba8 texel costs a table lookup per channel: a frame that is all
+    trilinear texture shades about a quarter slower than with rgba32f.
+
     ``levels`` holds the stored mip chain: (h, w, 4) arrays, uint8 for rgba8 (sRGB-encoded
     colour when ``srgb``), float16 / float32 linear otherwise; ``linear(k)`` is level k as
-    the shader reads it. Call ``touch()`` after changing ``levels`` in place."""
+    the shader reads it; ``texel_format`` the TextureInfo code of the format. Call ``touch()``
+    after changing ``levels`` in place."""
 
     def __init__(self, image: ArrayLike | str | os.PathLike, srgb: bool = True,
                  wrap: Literal["repeat", "clamp", "mirror"] = "repeat",
@@ -160,7 +165,7 @@ class Texture:
             top = _encode(linear, self.texel_format)
         self.levels = [top]
         while linear is not None and filter == "trilinear" and max(linear.shape[:2]) > 1:
-            linear = _downsample(linear)
+            linear = _downsample(linear, np.float64 if format == "rgba32f" else np.float32)
             self.levels.append(_encode(linear, self.texel_format))
         self.version = next(_versions)
 
