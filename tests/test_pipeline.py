@@ -605,6 +605,19 @@ def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which)
             assert frame.color_linear[y, x].tobytes() == frames[-1].color_linear[y, x].tobytes(), (x, y)
 
 
+def near_plane_soup(n: int, rng: np.random.Generator) -> tuple[np.ndarray, wr.Scene]:
+    """n double-sided triangles with two vertices in front of an eye at the origin looking
+    down -z and one behind it: every one crosses the near plane."""
+    a = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]            # in front
+    b = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]
+    c = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(0.5, 2, n)]          # behind the eye
+    tris = np.stack([a, b, c], 1)
+    scene = wr.Scene()
+    scene.add(wr.Mesh.from_arrays(tris.reshape(-1, 3), np.arange(3 * n).reshape(-1, 3)),
+              material=wr.Material(double_sided=True))
+    return tris, scene
+
+
 @pytest.mark.parametrize("which", ["renderer", "renderer32"])
 def test_clip_list_overflowing_a_tiny_capacity_grows_and_reruns(request, monkeypatch, which):
     """The fast variant of the next test: two hundred triangles crossing the near plane,
@@ -614,13 +627,7 @@ def test_clip_list_overflowing_a_tiny_capacity_grows_and_reruns(request, monkeyp
     rng = np.random.default_rng(12)
     n = 200
     cam = wr.Camera.look_at(eye=(0, 0, 0), target=(0, 0, -1), fov_y=60, width=64, height=64, near=0.5, far=50)
-    a = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]            # in front
-    b = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]
-    c = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(0.5, 2, n)]          # behind the eye
-    tris = np.stack([a, b, c], 1)
-    scene = wr.Scene()
-    scene.add(wr.Mesh.from_arrays(tris.reshape(-1, 3), np.arange(3 * n).reshape(-1, 3)),
-              material=wr.Material(double_sided=True))
+    tris, scene = near_plane_soup(n, rng)
     retries = renderer.retries
     want = renderer.render(scene, cam, outputs=("triangle_id",)).triangle_id
     assert renderer.retries == retries
@@ -644,13 +651,7 @@ def test_clip_list_overflow_grows_and_reruns():
     rng = np.random.default_rng(12)
     n = 3000
     cam = wr.Camera.look_at(eye=(0, 0, 0), target=(0, 0, -1), fov_y=60, width=96, height=96, near=0.5, far=50)
-    a = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]            # in front
-    b = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-6, -2, n)]
-    c = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(0.5, 2, n)]          # behind the eye
-    tris = np.stack([a, b, c], 1)
-    scene = wr.Scene()
-    scene.add(wr.Mesh.from_arrays(tris.reshape(-1, 3), np.arange(3 * n).reshape(-1, 3)),
-              material=wr.Material(double_sided=True))
+    tris, scene = near_plane_soup(n, rng)
     with wr.Renderer() as r:
         got = r.render(scene, cam, outputs=("triangle_id",)).triangle_id
         assert r.retries >= 1 and r.clip_capacity >= n
