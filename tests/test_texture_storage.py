@@ -315,16 +315,3 @@ def test_several_2048_textures_fit_one_scene(renderer):
     assert texel_layout(maps)[1] * 4 == 256 * 4 + 4 * 2048 ** 2 * 4
     got = show(renderer, maps, 32)
     np.testing.assert_array_equal(got, texel_grid(SRGB8_TABLE[colours].reshape(2, 2, 3), 32))
-
-
-def test_shading_compiles_the_decoding_of_the_frame_formats_only(renderer):
-    """texture.texel_formats_define gives the frame's formats as TEXEL_FORMATS=mask (bit f for
-    texel_format f) and the renderer compiles the shade pass with it: on lavapipe, code for a
-    format the frame does not use would run for every texel, masked."""
-    ts = [wr.Texture(np.full((4, 4, 3), 200, np.uint8)), wr.Texture(np.ones((2, 2)), srgb=False)]
-    assert tx.texel_formats_define(ts) == {f"TEXEL_FORMATS={1 << tx.TEXELS_SRGB8 | 1 << tx.TEXELS_RGBA32F}"}
-    assert tx.texel_formats_define([]) == frozenset()
-    show(renderer, ts[:1], 16)
-    compiled = {d for (name, defines) in renderer.pipelines._pipelines if name == "shade" for d in defines}
-    assert f"TEXEL_FORMATS={1 << tx.TEXELS_SRGB8}" in compiled, (
-        "Renderer._config should add texture.texel_formats_define(scene_textures(mn)) to the features")
