@@ -42,7 +42,7 @@ from .resources import BufferPool
 from .scene import Scene
 from .shaders import PipelineCache
 from .shadows import ShadowView, shadow_views
-from .texture import Texture
+from .texture import Texture, texel_formats_define
 
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
 
@@ -197,7 +197,7 @@ class Renderer:
             self._texture_key = key
 
     def _config(self, scene: Scene, mn: MeshNodes, views: list[ShadowView], outputs: tuple[str, ...],
-                camera: Camera) -> FrameConfig:
+                camera: Camera, textures: list[Texture]) -> FrameConfig:
         geo = self._geometry
         mats = mn.materials
         return FrameConfig(
@@ -205,7 +205,8 @@ class Renderer:
             num_triangles=geo.num_triangles,
             outputs=frozenset(["out_color"] + [OUTPUT_BUFFERS[o][0] for o in outputs]),
             gouraud=any(m.shading == "gouraud" for m in mats), shadows=shadow_maps(views),
-            features=lighting_defines(scene.lights) | ({"DETAIL"} if any(m.uses_textures for m in mats) else set()),
+            features=lighting_defines(scene.lights) | texel_formats_define(textures)
+            | ({"DETAIL"} if any(m.uses_textures for m in mats) else set()),
             generated=geo.num_generated, occlusion_culling=self.occlusion_culling,
             cluster_culling=self.cluster_culling, single_instance=len(mn.nodes) == 1,
             transform=self._world_stale, chunk_triangles=self.chunk_triangles,
@@ -235,7 +236,7 @@ class Renderer:
         views = shadow_views(scene) if self._geometry.num_triangles else []
         textures = scene_textures(mn)
         while True:
-            config = self._config(scene, mn, views, outputs, camera)
+            config = self._config(scene, mn, views, outputs, camera, textures)
             self.pool.allocate(config)
             for name, data in encode_frame(scene, camera, mn, views, textures, config, self.small_dim).items():
                 self.pool.upload(name, data)

@@ -123,8 +123,9 @@ class Texture:
     for other images): linear float32. The scene's textures must fit one storage binding
     (128 MiB on lavapipe: a 4,096^2 rgba8 texture with mips takes 85 MiB).
 
-    On lavapipe an sRGB rgba8 texel costs a table lookup per channel: a frame that is all
-    trilinear texture shades about a quarter slower than with rgba32f.
+    Sampling an sRGB rgba8 texel costs a table lookup per colour channel (on lavapipe, a frame
+    that is all trilinear texture shades about a fifth slower than with rgba32f when the shade
+    pass is compiled for the frame's formats, see ``texel_formats_define``).
 
     ``levels`` holds the stored mip chain: (h, w, 4) arrays, uint8 for rgba8 (sRGB-encoded
     colour when ``srgb``), float16 / float32 linear otherwise; ``linear(k)`` is level k as

@@ -47,8 +47,14 @@ fn level_size(t: TextureInfo, level: u32) -> vec2i {
     return max(vec2i(i32(t.size.x >> level), i32(t.size.y >> level)), vec2i(1));
 }
 
+// Whether t's texels are stored as `format`: a constant where the pipeline decodes `format`
+// only, or not at all.
+fn stored_as(t: TextureInfo, format: u32) -> bool {
+    return (TEXEL_FORMATS & (1u << format)) != 0u && (TEXEL_FORMATS == (1u << format) || t.texel_format == format);
+}
+
 fn texel_words(t: TextureInfo) -> u32 {
-    return select(select(1u, 2u, t.texel_format == TEXELS_RGBA16F), 4u, t.texel_format == TEXELS_RGBA32F);
+    return select(select(1u, 2u, stored_as(t, TEXELS_RGBA16F)), 4u, stored_as(t, TEXELS_RGBA32F));
 }
 
 // First word of a mip level.
@@ -69,34 +75,22 @@ fn srgb8(k: u32) -> f32 {
     return bitcast<f32>(word(LUT_SRGB8 + k));
 }
 
-fn decodes(format: u32) -> bool {
-    return (TEXEL_FORMATS & (1u << format)) != 0u;
-}
-
 // Linear RGBA of the texel stored at word w.
 fn decode_texel(t: TextureInfo, w: u32) -> vec4f {
     var c = vec4f(0.0);
-    if (decodes(TEXELS_RGBA32F)) {
-        if (t.texel_format == TEXELS_RGBA32F) {
-            c = texels[w >> 2u];
-        }
+    if (stored_as(t, TEXELS_RGBA32F)) {
+        c = texels[w >> 2u];
     }
-    if (decodes(TEXELS_RGBA16F)) {
-        if (t.texel_format == TEXELS_RGBA16F) {
-            let v = bitcast<vec4u>(texels[w >> 2u]);
-            let pair = select(v.xy, v.zw, (w & 2u) != 0u);
-            c = vec4f(unpack2x16float(pair.x), unpack2x16float(pair.y));
-        }
+    if (stored_as(t, TEXELS_RGBA16F)) {
+        let v = bitcast<vec4u>(texels[w >> 2u]);
+        let pair = select(v.xy, v.zw, (w & 2u) != 0u);
+        c = vec4f(unpack2x16float(pair.x), unpack2x16float(pair.y));
     }
-    if (decodes(TEXELS_UNORM8) || decodes(TEXELS_SRGB8)) {
-        if (t.texel_format >= TEXELS_UNORM8) {
-            let b = word(w);
-            c = vec4f((vec4u(b) >> vec4u(0u, 8u, 16u, 24u)) & vec4u(0xffu)) / 255.0;
-            if (decodes(TEXELS_SRGB8)) {
-                if (t.texel_format == TEXELS_SRGB8) {
-                    c = vec4f(srgb8(b & 0xffu), srgb8((b >> 8u) & 0xffu), srgb8((b >> 16u) & 0xffu), c.a);
-                }
-            }
+    if (stored_as(t, TEXELS_UNORM8) || stored_as(t, TEXELS_SRGB8)) {
+        let b = word(w);
+        c = vec4f((vec4u(b) >> vec4u(0u, 8u, 16u, 24u)) & vec4u(0xffu)) / 255.0;
+        if (stored_as(t, TEXELS_SRGB8)) {
+            c = vec4f(srgb8(b & 0xffu), srgb8((b >> 8u) & 0xffu), srgb8((b >> 16u) & 0xffu), c.a);
         }
     }
     return c;
