@@ -162,7 +162,7 @@ def test_info(capsys):
 
 def test_missing_file_message(tmp_path, capsys):
     assert main(["render", str(tmp_path / "nope.obj"), "-o", str(tmp_path / "o.png")]) == 2
-    assert "mesh file not found" in capsys.readouterr().err
+    assert f"file not found: {tmp_path / 'nope.obj'}" in capsys.readouterr().err
 
 
 def test_unreadable_file_message(tmp_path, capsys):
@@ -440,3 +440,31 @@ def test_a_valid_runtime_dir_is_kept(tmp_path, monkeypatch):
     ensure_runtime_dir()
     private = os.environ["XDG_RUNTIME_DIR"]
     assert private != str(mine) and stat.S_IMODE(os.stat(private).st_mode) == 0o700
+
+
+def test_a_gltf_scene_renders_with_its_own_camera_and_lights(tmp_path, capsys):
+    """``wgraster render scene.gltf`` goes through Scene.load: the file's first camera and its
+    lights, the file's warnings printed as the CLI's."""
+    from test_assets import quad_gltf
+
+    from wgraster.demo import BACKGROUND
+
+    path = tmp_path / "scene.gltf"
+    quad_gltf(path, nodes=[{"name": "quad", "mesh": 0},
+                           {"name": "eye", "camera": 0, "translation": [0.3, 0.2, 4]},
+                           {"name": "sun", "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+              materials=[{"name": "teal", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.6, 0.5, 1],
+                                                                   "metallicFactor": 0}}],
+              cameras=[{"type": "perspective", "perspective": {"yfov": 0.6, "znear": 0.1, "zfar": 20}}],
+              extensionsUsed=["KHR_lights_punctual", "EXT_made_up"],
+              extensions={"KHR_lights_punctual": {"lights": [{"type": "directional", "intensity": 2}]}})
+    img = _render(tmp_path, "cli", str(path), "--size", "48x32")
+    assert "wgraster: warning:" in capsys.readouterr().err
+    with pytest.warns(wr.AssetWarning, match="EXT_made_up"):
+        scene = wr.Scene.load(path)
+    scene.background = BACKGROUND
+    assert len(scene.lights) == 1
+    with wr.Renderer() as r:
+        expected = r.render(scene, scene.cameras[0].camera(48, 32)).color
+    np.testing.assert_array_equal(img, expected)
+    assert (img[16, 24, :3] != img[0, 0, :3]).any()      # the quad fills the middle

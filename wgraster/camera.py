@@ -5,6 +5,7 @@ kernels use."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -83,6 +84,82 @@ def orthographic_matrix(half_width: float, half_height: float, near: float, far:
 def _check_range(near: float, far: float) -> None:
     if not (np.isfinite(near) and np.isfinite(far) and 0 < near < far):
         raise ValueError(f"need 0 < near < far, got near={near!r}, far={far!r}")
+
+
+def turn_from_y(up: ArrayLike) -> np.ndarray:
+    """The rotation (3x3) taking +y to the unit ``up`` along the shortest arc (Rodrigues'
+    formula; a half turn about x for -y): exact for axis-aligned ups, the identity for +y.
+    It carries the y-up conventions (front = +z, right = +x) over to any up."""
+    u = _vec3(up, "up")
+    if np.linalg.norm(u) == 0:
+        raise ValueError("up must not be zero")
+    u = u / np.linalg.norm(u)
+    k = np.cross((0.0, 1.0, 0.0), u)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.diag([1.0, -1.0, -1.0]) if u[1] < -1 + 1e-12 else np.eye(3) + kx + kx @ kx / (1 + u[1])
+
+
+def view_direction(turn: np.ndarray, azimuth: float, elevation: float) -> np.ndarray:
+    """The unit direction from a target to an eye at ``azimuth`` degrees about up (0 = front,
+    90 = right: counter-clockwise seen from above) and ``elevation`` degrees above the
+    horizontal plane, in the frame that ``turn`` (``turn_from_y``) gives."""
+    a, e = np.radians(azimuth), np.radians(elevation)
+    return turn @ np.array([np.cos(e) * np.sin(a), np.sin(e), np.cos(e) * np.cos(a)])
+
+
+class Bounded(Protocol):
+    """Anything with a bounding sphere to frame, such as a ``Scene``."""
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]: ...
+
+
+def _sphere_of(target: Bounded | tuple[ArrayLike, float]) -> tuple[np.ndarray, float]:
+    """(centre, radius) of a ``Scene`` (its bounding sphere) or of a (centre, radius) pair."""
+    if hasattr(target, "bounding_sphere"):
+        return target.bounding_sphere()
+    try:
+        centre, radius = target
+    except (TypeError, ValueError):
+        raise TypeError(f"expected a Scene or a (centre, radius) pair, got {type(target).__name__}") from None
+    return _vec3(centre, "centre"), float(radius)
+
+
+def _elevation(value: float, what: str) -> float:
+    e = float(value)
+    if not -90 < e < 90:
+        raise ValueError(f"{what} must be in (-90, 90) degrees (at a pole, up is the viewing direction), "
+                         f"got {value!r}")
+    return e
+
+
+def _count(n: int) -> int:
+    if isinstance(n, bool) or int(n) != n or n < 1:
+        raise ValueError(f"n must be a positive whole number of views, got {n!r}")
+    return int(n)
+
+
+GOLDEN_ANGLE = 180.0 * (3.0 - np.sqrt(5.0))     # degrees: the Fibonacci lattice's azimuth step
+
+
+def hemisphere_angles(n: int, seed: int | None = None, min_elevation: float = 0.0,
+                      max_elevation: float = 80.0) -> list[tuple[float, float]]:
+    """``n`` (azimuth, elevation) pairs in degrees spread evenly by area over the band of a
+    hemisphere between the two elevations (the height along up is uniform: Archimedes'
+    hat-box theorem). ``seed=None``: a Fibonacci lattice (even spacing, no randomness); an
+    integer: independent uniform samples from ``numpy.random.default_rng(seed)``."""
+    n = _count(n)
+    lo, hi = _elevation(min_elevation, "min_elevation"), _elevation(max_elevation, "max_elevation")
+    if lo > hi:
+        raise ValueError(f"min_elevation {min_elevation!r} is above max_elevation {max_elevation!r}")
+    z_lo, z_hi = np.sin(np.radians(lo)), np.sin(np.radians(hi))
+    if seed is None:
+        z = z_lo + (np.arange(n) + 0.5) / n * (z_hi - z_lo)
+        azimuth = (GOLDEN_ANGLE * np.arange(n)) % 360.0
+    else:
+        rng = np.random.default_rng(seed)
+        z = rng.uniform(z_lo, z_hi, n)
+        azimuth = rng.uniform(0.0, 360.0, n)
+    return [(float(a), float(e)) for a, e in zip(azimuth, np.degrees(np.arcsin(z)), strict=True)]
 
 
 # OpenCV camera axes (x right, y down, z forward) <-> OpenGL camera axes (x right, y up, -z).
@@ -184,16 +261,7 @@ class Camera:
         if eye is None:
             half = min(np.radians(fov_y) / 2, np.arctan(np.tan(np.radians(fov_y) / 2) * w / h))
             if direction is None:
-                # Rodrigues' rotation taking +y to up along the shortest arc (a half turn about
-                # x for -y): exact for axis-aligned ups, the identity for +y
-                u = _vec3(up, "up")
-                if np.linalg.norm(u) == 0:
-                    raise ValueError("up must not be zero")
-                u = u / np.linalg.norm(u)
-                k = np.cross((0.0, 1.0, 0.0), u)
-                kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-                turn = np.diag([1.0, -1.0, -1.0]) if u[1] < -1 + 1e-12 else np.eye(3) + kx + kx @ kx / (1 + u[1])
-                d = turn @ np.array([0.35, 0.45, 1.0])
+                d = turn_from_y(up) @ np.array([0.35, 0.45, 1.0])
             else:
                 d = _vec3(direction, "direction")
             if np.linalg.norm(d) == 0:
@@ -202,6 +270,46 @@ class Camera:
         dist = float(np.linalg.norm(_vec3(eye, "eye") - c))
         near = max(dist - r, 1e-3 * max(dist, r)) * 0.5
         return cls.look_at(eye, t, up, fov_y, w, h, near=near, far=(dist + r) * 2)
+
+    @classmethod
+    def orbit(cls, target: Bounded | tuple[ArrayLike, float], n: int = 36, *, elevation: float = 20.0,
+              start: float = 0.0, width: int = 640, height: int = 480, fov_y: float = 45.0,
+              up: ArrayLike = (0, 1, 0), margin: float = 1.1) -> list[Camera]:
+        """A turntable: ``n`` cameras at azimuths ``start + 360 * i / n`` degrees about ``up``
+        (0 = front: +z for y-up; 90 = right: +x; counter-clockwise seen from above), all at
+        ``elevation`` degrees above the horizontal plane, each ``framing`` the bounding
+        sphere of ``target`` (a ``Scene``, or a (centre, radius) pair) with ``margin``."""
+        n, e = _count(n), _elevation(elevation, "elevation")
+        centre, radius = _sphere_of(target)
+        turn = turn_from_y(up)
+        return [cls.framing(centre, radius, width, height, fov_y=fov_y, up=up, margin=margin,
+                            direction=view_direction(turn, start + 360.0 * i / n, e)) for i in range(n)]
+
+    @classmethod
+    def hemisphere(cls, target: Bounded | tuple[ArrayLike, float], n: int, *, seed: int | None = None,
+                   min_elevation: float = 0.0, max_elevation: float = 80.0, width: int = 640,
+                   height: int = 480, fov_y: float = 45.0, up: ArrayLike = (0, 1, 0),
+                   margin: float = 1.1) -> list[Camera]:
+        """``n`` cameras spread over the band of the upper hemisphere (about ``up``) between
+        ``min_elevation`` and ``max_elevation`` degrees (``hemisphere_angles``: a Fibonacci
+        lattice for ``seed=None``, else uniform samples from that seed), each ``framing`` the
+        bounding sphere of ``target`` with ``margin``. The same arguments give the same
+        cameras."""
+        angles = hemisphere_angles(n, seed, min_elevation, max_elevation)
+        centre, radius = _sphere_of(target)
+        turn = turn_from_y(up)
+        return [cls.framing(centre, radius, width, height, fov_y=fov_y, up=up, margin=margin,
+                            direction=view_direction(turn, a, e)) for a, e in angles]
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Camera:
+        """The camera that ``to_dict()`` describes (its matrices, size, near/far and kind);
+        other keys are ignored. A missing field raises ``ValueError`` naming it."""
+        missing = [k for k in ("view_matrix", "projection_matrix", "width", "height", "near", "far") if k not in data]
+        if missing:
+            raise ValueError(f"a camera dictionary needs {', '.join(missing)}")
+        return cls(np.asarray(data["view_matrix"], np.float64), np.asarray(data["projection_matrix"], np.float64),
+                   data["width"], data["height"], data["near"], data["far"], bool(data.get("orthographic", False)))
 
     @classmethod
     def orthographic_look_at(cls, eye: ArrayLike, target: ArrayLike = (0, 0, 0),

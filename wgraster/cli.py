@@ -1,4 +1,4 @@
-"""Command line: ``wgraster render``, ``wgraster info``."""
+"""Command line: ``wgraster render``, ``wgraster batch``, ``wgraster orbit``, ``wgraster info``."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import functools
 import os
+import re
 import sys
 import warnings
 from collections.abc import Callable, Iterator
@@ -15,9 +16,12 @@ import numpy as np
 import wgpu
 
 from . import __version__
+from .assets import AssetWarning
+from .batch import camera_lights
 from .camera import Camera, check_size, perspective_matrix
 from .device import INSTALL_HINT, NoAdapterError
 from .frame import OUTPUTS, image_format
+from .kernels import Pass, shader_variants
 from .scene import (
     SHADING_MODES,
     AmbientLight,
@@ -25,13 +29,13 @@ from .scene import (
     DirectionalLight,
     Displacement,
     Material,
-    Mesh,
     PointLight,
     Relief,
     Scene,
     Shadow,
     SpotLight,
 )
+from .shaders import ShaderError
 from .texture import Texture
 
 T = TypeVar("T")
@@ -152,12 +156,42 @@ def _outputs(text: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(["color", *names]))
 
 
+def _pass_flag(text: str) -> Pass:
+    """``--pass FILE[:after=PASS|:before=PASS][:grid=GRID]`` as a Pass named by the file."""
+    path, *options = text.split(":")
+    kw: dict[str, str] = {}
+    for option in options:
+        key, sep, value = option.partition("=")
+        if not sep or key not in ("after", "before", "grid"):
+            raise argparse.ArgumentTypeError(f"{text!r}: options are after=PASS, before=PASS and grid=GRID, "
+                                             f"not {option!r}")
+        kw[key] = value
+    name = re.sub(r"\W", "_", os.path.splitext(os.path.basename(path))[0])
+    try:
+        return Pass(name if re.match(r"[A-Za-z_]", name) else f"pass_{name}", path, **kw)
+    except (ValueError, ShaderError) as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _replace_flag(text: str) -> tuple[str, str]:
+    """``--replace NAME=FILE``, checked."""
+    name, sep, path = text.partition("=")
+    if not sep or not path:
+        raise argparse.ArgumentTypeError(f"{text!r}: use NAME=FILE, e.g. raster_tile=my_raster.wgsl")
+    try:
+        shader_variants({name: path})
+    except (ValueError, ShaderError) as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return name, path
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="wgraster", description="Headless WGSL compute rasterizer")
     p.add_argument("--version", action="version", version=f"wgraster {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("render", help="render a mesh file, or the built-in demo scene")
-    r.add_argument("mesh", nargs="?", help="OBJ / PLY / STL / GLB file; omit for the demo scene")
+    r = sub.add_parser("render", help="render an asset file (a mesh or a scene), or the built-in demo scene")
+    r.add_argument("mesh", nargs="?", help="glTF / GLB, OBJ, PLY, STL, ... file (its nodes, materials, and a glTF "
+                                           "file's first camera and its lights); omit for the demo scene")
     r.add_argument("-o", "--output", default="wgraster.png",
                    help="colour image path: .png, or .jpg (no alpha), .tif, .bmp, .webp, ...")
     r.add_argument("--size", type=parse_size, default=None, help="WIDTHxHEIGHT (demo: 800x480, else 640x480)")
@@ -175,9 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="shadow maps for every light (RES texels per side, default 1024)")
     r.add_argument("--pcf", type=_checked(int, lambda v: Shadow(pcf=v)),
                    help=f"shadow filter width in texels (1 = hard; default {_default('pcf')})")
-    r.add_argument("--shading", choices=SHADING_MODES, help="shading mode of the mesh (or all demo objects)")
+    r.add_argument("--shading", choices=SHADING_MODES,
+                   help="shading mode of every material of the file (PBR ones become Phong through "
+                        "phong_from_pbr), or of all demo objects")
     r.add_argument("--color", type=_checked(_vector(3, "color"), lambda v: Material(color=v)),
-                   help=f"linear RGB base colour of the mesh (default {_default('color')})")
+                   help="linear RGB base colour of every mesh (this and the other map flags replace the file's "
+                        f"materials with one made of them; default {_default('color')})")
     r.add_argument("--texture", help="diffuse colour texture of the mesh (sRGB image; needs uvs)")
     r.add_argument("--bump", help="bump map (height image, linear) of the mesh")
     r.add_argument("--bump-strength", type=_checked(float, lambda v: Material(bump_strength=v)),
@@ -200,8 +237,56 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--profile", action="store_true",
                    help="print per-pass timings of a second, warm frame (that recomputes the "
                         "world-space vertices, which frames of an unchanged scene skip)")
+    r.add_argument("--pass", dest="passes", type=_pass_flag, action="append", default=[],
+                   metavar="FILE[:after=PASS|:before=PASS][:grid=GRID]",
+                   help="a WGSL compute pass of one's own (see docs/kernels.md), run after shade or after / before "
+                        "PASS, over pixels (or GRID tiles, triangles, vertices), binding wgraster's buffers by "
+                        "variable name; timed by --profile under the file's name (repeatable)")
+    r.add_argument("--replace", type=_replace_flag, action="append", default=[], metavar="NAME=FILE",
+                   help="compile built-in pass or shared module NAME (raster_tile, lighting, ...) from FILE, "
+                        "which declares the same bindings (repeatable)")
     sub.add_parser("info", help="show the Vulkan adapter and the visibility-buffer path")
+    b = sub.add_parser("batch", help="render the jobs of a JSON-lines job file into one folder per view")
+    b.add_argument("jobs", help="job file: one JSON object per line (see docs/batch.md)")
+    _batch_flags(b)
+    o = sub.add_parser("orbit", help="render views around a mesh (a turntable or a hemisphere) into one folder each")
+    o.add_argument("mesh", help="OBJ / PLY / STL / GLB file, or a pickled wgraster.Scene (.pickle)")
+    o.add_argument("--views", type=_checked(int, lambda v: Camera.orbit(((0, 0, 0), 1.0), v)), default=36,
+                   help="number of views (default 36)")
+    o.add_argument("--size", type=parse_size, default=(512, 512), help="WIDTHxHEIGHT (default 512x512)")
+    o.add_argument("--elevation", type=_checked(float, lambda v: Camera.orbit(((0, 0, 0), 1.0), 1, elevation=v)),
+                   default=20.0, help="degrees above the horizontal plane of the turntable (default 20)")
+    o.add_argument("--hemisphere", action="store_true",
+                   help="spread the views over the upper hemisphere (0..80 degrees) instead of one circle")
+    o.add_argument("--seed", type=int, help="with --hemisphere: random views from this seed (default: a Fibonacci "
+                                            "lattice)")
+    o.add_argument("--fov", type=_checked(float, lambda v: perspective_matrix(v, 1.0, 1.0, 2.0)), default=45.0,
+                   help="vertical field of view, degrees (default 45)")
+    o.add_argument("--up", type=_checked(_vector(3, "up"), _nonzero), default=(0.0, 1.0, 0.0),
+                   help="the axis the views turn about (default 0,1,0)")
+    _batch_flags(o)
     return p
+
+
+def _batch_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, help="output directory: DIR/<id>/ per view, DIR/manifest.jsonl")
+    p.add_argument("--outputs", type=_outputs, default=None,
+                   help="comma list of outputs of jobs that name none (default color,depth,normal,ids)")
+    p.add_argument("--workers", type=_checked(int, _not_negative),
+                   help="local worker processes (0: this process; default: from the machine's cores), or the "
+                        "Dask workers / Ray actors of --scheduler dask / ray")
+    p.add_argument("--scheduler", default="local",
+                   help="local (default), dask, dask://HOST:PORT, ray or ray://HOST:PORT")
+    p.add_argument("--no-resume", dest="resume", action="store_false",
+                   help="render every job again, also those whose folder is complete")
+    p.add_argument("--previews", action="store_true",
+                   help="also save depth_mm.png and normal.png (previews of depth.npy and normal.npy)")
+    p.add_argument("--device", help="cpu, gpu, or part of the adapter name (default: $WGRASTER_DEVICE)")
+
+
+def _not_negative(v: int) -> None:
+    if v < 0:
+        raise ValueError("must be 0 or more")
 
 
 # Flags of a mesh file's material, and the flags that only matter alongside another one.
@@ -236,32 +321,36 @@ def _texture(flag: str, path: str | None, srgb: bool) -> Texture | None:
         raise ValueError(f"{flag} {path}: {exc}") from None
 
 
-def camera_lights(camera: Camera) -> list[DirectionalLight | AmbientLight]:
-    """The default lights of a mesh: a key light from the camera's side, above and to the
-    right of it in the camera's own axes (so it follows the camera and its up vector), and
-    a dim ambient light."""
-    right, up, back = camera.view_matrix[:3, :3]   # the rows: camera axes in world space
-    return [DirectionalLight(direction=-(0.4 * right + 0.6 * up + back)), AmbientLight(intensity=0.2)]
-
-
-def _mesh_scene(args) -> Scene:
+def _mesh_scene(args, overrides: list[str]) -> Scene:
+    """The scene of an asset file (``Scene.load``, ``--shading`` for every material), its
+    AssetWarnings printed as the CLI's warnings; the material flags given (``overrides``)
+    replace every mesh node's material with one made of them."""
     from .demo import BACKGROUND
 
     if args.relief and args.displace:
         raise ValueError("use either --relief or --displace")
-    mesh = Mesh.load(args.mesh)
-    scene = Scene(background=BACKGROUND if args.background is None else args.background)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AssetWarning)
+        scene = Scene.load(args.mesh, shading=args.shading)
+    for warning in caught:
+        print(f"wgraster: warning: {warning.message}", file=sys.stderr)
+    scene.background = BACKGROUND if args.background is None else args.background
+    if not overrides:
+        return scene
     maps = {"texture": _texture("--texture", args.texture, srgb=True),
             "bump_map": _texture("--bump", args.bump, srgb=False),
             "normal_map": _texture("--normal-map", args.normal_map, srgb=False)}
     height = _texture("--relief" if args.relief else "--displace", args.relief or args.displace, srgb=False)
-    if (any(maps.values()) or height is not None) and mesh.uvs is None:
+    meshes = [node for node in scene.nodes if node.mesh is not None]
+    if (any(maps.values()) or height is not None) and any(node.mesh.uvs is None for node in meshes):
         raise ValueError(f"{args.mesh} has no texture coordinates, so maps cannot be applied")
-    scene.add(mesh, material=Material(
+    material = Material(
         color=args.color, shading=args.shading or "phong", bump_strength=args.bump_strength,
         relief=Relief(height, depth=args.relief_scale) if args.relief else None,
         displacement=Displacement(height, scale=args.displace_scale, tessellation=args.tessellation)
-        if args.displace else None, **maps))
+        if args.displace else None, **maps)
+    for node in meshes:
+        node.material = material
     return scene
 
 
@@ -303,17 +392,25 @@ def cmd_render(args) -> int:
     folder = os.path.splitext(args.output)[0] + "_outputs" if len(args.outputs) > 1 else None
     _check_output(args.output, folder)
     camera_what = ", ".join(f"--{n}" for n in ("eye", "target", "up", "fov") if getattr(args, n) is not None)
+    own_camera = camera_what == ""      # no camera flag: a file's camera, else framing
     camera_what = camera_what or "the default camera"
+    overrides = [name for name in MESH_FLAGS if getattr(args, name) is not None]
+    up = args.up
     for name, value in DEFAULTS.items():
         if getattr(args, name) is None:
             setattr(args, name, value)
     if args.mesh:
-        scene = _mesh_scene(args)
-        centre, radius = scene.bounding_sphere()
-        with _naming(camera_what), np.errstate(all="ignore"):   # overflow ends in a clear error
-            cam = Camera.framing(centre, radius, *(args.size or (640, 480)), fov_y=args.fov, up=args.up,
-                                 margin=1.1, eye=args.eye, target=args.target)
-        if not args.light:
+        scene = _mesh_scene(args, overrides)
+        if own_camera and scene.cameras:
+            cam = scene.cameras[0].camera(*(args.size or (None, None)))
+        else:
+            centre, radius = scene.bounding_sphere()
+            with _naming(camera_what), np.errstate(all="ignore"):   # overflow ends in a clear error
+                cam = Camera.framing(centre, radius, *(args.size or (640, 480)), fov_y=args.fov,
+                                     up=scene.up if up is None else up, margin=1.1, eye=args.eye, target=args.target)
+        if args.light:
+            scene.lights.clear()
+        elif not scene.lights:
             for light in camera_lights(cam):
                 scene.add(light)
     else:
@@ -337,6 +434,10 @@ def cmd_render(args) -> int:
             if hasattr(light, "shadow"):
                 light.shadow = Shadow(resolution=args.shadows, pcf=args.pcf)
     with Renderer(args.device) as r:
+        for p in args.passes:
+            r.add_pass(p)
+        for name, path in args.replace:
+            r.replace_shader(name, path)
         if args.profile:    # a first frame compiles the pipelines and uploads the scene
             r.render(scene, cam, outputs=args.outputs)
             r.invalidate()  # the profiled frame does all of a first frame's passes
@@ -371,18 +472,72 @@ def cmd_info() -> int:
     return 0
 
 
+def _run_batch(args, jobs: list, errors: list[str]) -> int:
+    """``render_many`` for ``batch`` and ``orbit``; exit status 1 when any job failed."""
+    from .batch import render_many, scheduler_executor
+
+    with scheduler_executor(args.scheduler, args.workers) as executor:
+        outputs = {} if args.outputs is None else {"outputs": args.outputs}
+        result = render_many(jobs, args.out, **outputs, resume=args.resume, previews=args.previews,
+                             device=args.device, executor=executor,
+                             workers=args.workers if executor is None else None)
+    for job_id, error in result.failed.items():
+        errors.append(f"job {job_id}: {error}")
+    for error in errors:
+        print(f"wgraster: error: {error}", file=sys.stderr)
+    print(f"{result}; manifest: {os.path.join(args.out, 'manifest.jsonl')}")
+    if errors:
+        print(f"wgraster: {len(errors)} of {len(jobs) + len(errors) - len(result.failed)} jobs failed",
+              file=sys.stderr)
+    return 1 if errors else 0
+
+
+def cmd_batch(args) -> int:
+    from .batch import read_jobs
+
+    try:
+        jobs, errors = read_jobs(args.jobs)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{args.jobs} is not a UTF-8 text file ({exc.reason})") from None
+    return _run_batch(args, jobs, [f"{args.jobs}: {e}" for e in errors])
+
+
+def cmd_orbit(args) -> int:
+    from .batch import Job
+    from .camera import hemisphere_angles
+
+    if args.seed is not None and not args.hemisphere:
+        raise ValueError("--seed needs --hemisphere")
+    if not os.path.isfile(args.mesh):
+        raise ValueError(f"mesh file not found: {args.mesh}")
+    angles = (hemisphere_angles(args.views, args.seed) if args.hemisphere
+              else [(360.0 * i / args.views, args.elevation) for i in range(args.views)])
+    width, height = args.size
+    jobs = [Job(f"view_{i:03d}", os.path.abspath(args.mesh),
+                {"azimuth": a, "elevation": e, "width": width, "height": height, "fov_y": args.fov,
+                 "up": list(args.up)}) for i, (a, e) in enumerate(angles)]
+    return _run_batch(args, jobs, [])
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         args = build_parser().parse_args(argv)
         if args.command == "render":
             return cmd_render(args)
+        if args.command == "batch":
+            return cmd_batch(args)
+        if args.command == "orbit":
+            return cmd_orbit(args)
         return cmd_info()
     except NoAdapterError as exc:
         print(f"wgraster: {exc}", file=sys.stderr)
         if INSTALL_HINT not in str(exc):
             print(INSTALL_HINT, file=sys.stderr)
         return 3
+    except ShaderError as exc:      # several lines: the preprocessed source around a compile error
+        print(f"wgraster: error: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, TypeError, OSError) as exc:
         print(f"wgraster: error: {_one_line(exc)}", file=sys.stderr)
         return 2

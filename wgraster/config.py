@@ -31,7 +31,8 @@ class FrameConfig:
     ``gouraud``: some material uses Gouraud shading, so vertices are lit first.
     ``shadows``: the shadow maps rendered first (depth only, both faces, 32-bit atomics).
     ``features``: lighting features the frame uses (``AREA_LIGHTS``, ``LOCAL_LIGHTS``,
-    ``SPOT_LIGHTS``, ``DETAIL``, and ``LIGHT_COUNT=n`` for a small fixed number of lights).
+    ``SPOT_LIGHTS``, ``LIGHT_COUNT=n`` for a small fixed number of lights; ``DETAIL``
+    texture maps, ``PBR`` materials, ``VERTEX_COLORS``; ``TEXEL_FORMATS=mask``).
     ``generated``: vertices the tessellate pass computes (geometric displacement).
     ``occlusion_culling``: tile occlusion culling of large triangles in the tile lists.
     ``cluster_culling``: clusters that face away or lie outside the view are not set up.

@@ -12,7 +12,7 @@ import wgpu
 from .device import DeviceInfo
 from .plan import Clear, Copy, Dispatch, Step
 from .resources import BufferPool
-from .shaders import PipelineCache, pass_bindings
+from .shaders import PipelineCache, shader_bindings
 
 # Frame.timings entries measured on the host rather than passes: the wait for the GPU and the
 # readback (PROFILED_WAIT with profile=True, when every pass was already waited for on its
@@ -48,10 +48,10 @@ class Executor:
         if self._generation != self.pool.generation:
             self._bind_groups.clear()
             self._generation = self.pool.generation
-        key = (step.name, step.defines, step.binds)
+        key = (step.name, step.defines, step.binds, step.source, step.modules)
         groups = self._bind_groups.get(key)
         if groups is None:
-            decls = pass_bindings(step.name, step.defines, self.pipelines.root)
+            decls = shader_bindings(step.name, step.defines, step.source, step.modules, self.pipelines.root)
             entries: dict[int, list[dict]] = {}
             for variable, bind in step.binds:
                 decl = decls[variable]
@@ -74,7 +74,7 @@ class Executor:
             encoder.copy_buffer_to_buffer(self.pool[step.src], step.src_offset, self.pool[step.dst],
                                           step.dst_offset, step.size)
             return
-        pipeline = self.pipelines.get(step.name, step.defines)
+        pipeline = self.pipelines.get(step.name, step.defines, step.source, step.modules)
         tw = None
         if timestamp is not None:
             tw = {"query_set": self._query_set, "beginning_of_pass_write_index": 2 * timestamp,
@@ -118,6 +118,8 @@ class Executor:
         reads = list(reads)
         timings: dict[str, float] = {}
         dispatches = [s for s in steps if isinstance(s, Dispatch)]
+        for step in dispatches:         # compile errors surface before any work is submitted
+            self.pipelines.get(step.name, step.defines, step.source, step.modules)
         use_ts = self.info.timestamps and self.info.adapter_type != "CPU" and not profile
         if use_ts:
             count = 2 * len(dispatches)

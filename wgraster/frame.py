@@ -8,7 +8,9 @@ import io
 import json
 import os
 import secrets
+import struct
 import warnings
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import BinaryIO
@@ -94,14 +96,48 @@ def _write_atomically(path: str, write: Callable[[BinaryIO], None]) -> None:
         raise
 
 
+PNG_COLOUR_TYPES = {1: 0, 3: 2, 4: 6}     # channels -> PNG colour type: grey, RGB, RGBA
+PNG_ZLIB_LEVEL = 1
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """``image`` (uint8 with 1, 3 or 4 channels, or uint16 with 1) as a PNG file: 8 or 16
+    bits per sample, every row with the "up" filter, zlib level ``PNG_ZLIB_LEVEL``: about
+    2.5x faster than Pillow's encoder (which tries filters per row) for files about 10 %
+    larger, so that saving a frame costs less than rendering it. Any PNG decoder reads the
+    same pixels back. zlib releases the GIL: other threads run while it compresses."""
+    channels = 1 if image.ndim == 2 else image.shape[2]
+    if image.dtype not in (np.uint8, np.uint16) or channels not in PNG_COLOUR_TYPES or image.ndim not in (2, 3) \
+            or (image.dtype == np.uint16 and channels != 1):
+        raise ValueError(f"png_bytes takes uint8 images of 1, 3 or 4 channels or uint16 grey ones, got "
+                         f"{image.dtype} {image.shape}")
+    h, w = image.shape[:2]
+    rows = np.ascontiguousarray(image, image.dtype.newbyteorder(">")).view(np.uint8).reshape(h, -1)
+    raw = np.empty((h, rows.shape[1] + 1), np.uint8)
+    raw[:, 0] = 2                                         # filter type 2, "up": the byte above subtracted
+    raw[0, 1:] = rows[0]                                  # (zero above the first row)
+    np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])     # uint8 arithmetic wraps modulo 256, as PNG's
+    header = struct.pack(">IIBBBBB", w, h, 8 * image.dtype.itemsize, PNG_COLOUR_TYPES[channels], 0, 0, 0)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(raw.data, PNG_ZLIB_LEVEL)) + chunk(b"IEND", b""))
+
+
 def _write_image(path: str, image: np.ndarray) -> None:
     """Write a uint8 / uint16 image in the format of ``path``'s suffix (alpha dropped where
-    the format has none), atomically."""
+    the format has none), atomically: PNG by ``png_bytes``, other formats by Pillow."""
     import imageio.v3 as iio
 
     fmt, alpha = image_format(path)
     if image.ndim == 3 and image.shape[2] == 4 and not alpha:
         image = image[..., :3]
+    if fmt == "PNG":
+        data = png_bytes(image)
+        _write_atomically(path, lambda fh: fh.write(data))
+        return
     ext = os.path.splitext(path)[1]
     _write_atomically(path, lambda fh: iio.imwrite(fh, image, extension=ext, plugin="pillow"))
 
@@ -130,6 +166,17 @@ def depth_steps(depth: np.ndarray, depth_scale: float | None = None) -> tuple[np
     return np.where(finite & ~lost, steps, 0).astype(np.uint16), float(depth_scale)
 
 
+def normal_image(normal: np.ndarray) -> np.ndarray:
+    """The uint8 image of ``normal.png``: ``round((n + 1) * 127.5)`` per channel, 0 where the
+    normal is 0 (background)."""
+    scaled = normal + np.float32(1)
+    scaled *= np.float32(127.5)
+    image = np.rint(scaled, out=scaled).astype(np.uint8)
+    # a product, not a masked assignment (which costs several times the rest together)
+    image *= ((normal[..., 0] != 0) | (normal[..., 1] != 0) | (normal[..., 2] != 0))[..., None]
+    return image
+
+
 @dataclass(repr=False)
 class Frame:
     """Outputs of ``Renderer.render``. Outputs not requested are ``None``."""
@@ -143,6 +190,7 @@ class Frame:
     instance_id: np.ndarray | None = None
     timings: dict[str, float] = field(default_factory=dict)  # pass name -> milliseconds
     meta: dict = field(default_factory=dict)
+    buffers: dict[str, np.ndarray] = field(default_factory=dict)  # render(read=...): buffer -> typed array
 
     @classmethod
     def from_buffers(cls, camera: Camera, outputs: tuple[str, ...], data: dict[str, np.ndarray],
@@ -186,14 +234,19 @@ class Frame:
             raise ValueError("this frame was rendered without the 'color' output")
         _write_image(os.fspath(path), self.color)
 
-    def save_outputs(self, directory: str | os.PathLike, depth_scale: float | None = None) -> list[str]:
+    def save_outputs(self, directory: str | os.PathLike, depth_scale: float | None = None,
+                     previews: bool = True) -> list[str]:
         """Write every output present: ``color.png``, ``color_linear.npy``, ``depth.npy``
         and ``depth_mm.png`` (uint16 ``round(depth / depth_scale)``, 0 = background; see
         ``depth_steps`` for the default scale), ``normal.npy`` and ``normal.png``
         ((n + 1) / 2), ``triangle_id.npy``, ``instance_id.npy``, ``camera.json`` and, last,
-        ``meta.json`` (with the ``depth_scale`` used). Each file is written to a temporary
+        ``meta.json`` (with the ``depth_scale`` used). ``previews=False`` leaves out the two
+        images that only repeat an array (``depth_mm.png``, ``normal.png``; about half the
+        time of saving). Each file is written to a temporary
         name and renamed when whole, so a failure leaves complete files or none, and a view
         whose ``meta.json`` exists is complete. Returns the paths written."""
+        if depth_scale is not None and not previews:
+            raise ValueError("depth_scale sets the steps of depth_mm.png, which previews=False leaves out")
         directory = os.fspath(directory)
         os.makedirs(directory, exist_ok=True)
         files: dict[str, Callable[[str], None]] = {}
@@ -210,13 +263,14 @@ class Frame:
         if self.color_linear is not None:
             files["color_linear.npy"] = npy(self.color_linear)
         if self.depth is not None:
-            steps, extra["depth_scale"] = depth_steps(self.depth, depth_scale)
             files["depth.npy"] = npy(self.depth)
-            files["depth_mm.png"] = png(steps)
+            if previews:
+                steps, extra["depth_scale"] = depth_steps(self.depth, depth_scale)
+                files["depth_mm.png"] = png(steps)
         if self.normal is not None:
             files["normal.npy"] = npy(self.normal)
-            hit = np.any(self.normal != 0, axis=-1, keepdims=True)
-            files["normal.png"] = png(np.where(hit, np.round((self.normal + 1) * 127.5), 0).astype(np.uint8))
+            if previews:
+                files["normal.png"] = png(normal_image(self.normal))
         for name in ("triangle_id", "instance_id"):
             a = getattr(self, name)
             if a is not None:

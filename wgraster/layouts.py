@@ -101,7 +101,7 @@ Instance = struct(
 )
 
 Lit = struct(
-    64,
+    80,
     ("color", VEC4F, 0),
     ("specular", VEC4F, 16),
     ("emission", VEC4F, 32),
@@ -109,21 +109,30 @@ Lit = struct(
     ("kd", F32, 52),
     ("ks", F32, 56),
     ("shininess", F32, 60),
+    ("metallic", F32, 64),
+    ("roughness", F32, 68),
+    ("occlusion", F32, 72),
+    ("pbr", U32, 76),
 )
 
 Material = struct(
-    128,
+    176,
     ("lit", Lit, 0),
-    ("shading", U32, 64),
-    ("cull_back", U32, 68),
-    ("double_sided", U32, 72),
-    ("displace_map", I32, 76),
-    ("maps", VEC4I, 80),
-    ("relief_map", I32, 96),
-    ("relief_linear", U32, 100),
-    ("relief_binary", U32, 104),
-    ("relief_shadow", U32, 108),
-    ("detail", VEC4F, 112),
+    ("shading", U32, 80),
+    ("cull_back", U32, 84),
+    ("double_sided", U32, 88),
+    ("displace_map", I32, 92),
+    ("maps", VEC4I, 96),
+    ("relief_map", I32, 112),
+    ("relief_linear", U32, 116),
+    ("relief_binary", U32, 120),
+    ("relief_shadow", U32, 124),
+    ("detail", VEC4F, 128),
+    ("maps2", VEC4I, 144),
+    ("occlusion_strength", F32, 160),
+    ("_pad0", U32, 164),
+    ("_pad1", U32, 168),
+    ("_pad2", U32, 172),
 )
 
 TextureInfo = struct(
@@ -228,7 +237,7 @@ STRUCTS: dict[str, tuple[str, np.dtype]] = {
 # ---- host copies of WGSL constants (shared/types.wgsl) --------------------------------------
 
 LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3      # Light.kind
-SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG = 0, 1, 2                     # Material.shading (scene.SHADING_MODES)
+SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG, SHADING_PBR = 0, 1, 2, 3    # Material.shading (scene.SHADING_MODES)
 MAX_LIGHTS = 256       # non-ambient lights of a scene: the uniform array<Light, MAX_LIGHTS>
 TILE = 16              # tile edge in pixels
 CLUSTER = 64           # triangles per cluster (setup's workgroup size)

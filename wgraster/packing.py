@@ -195,7 +195,8 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
 def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> np.ndarray:
     """struct Material per material; ``texture_index`` maps id(Texture) to its slot. The
     relief fields of a material without relief hold Relief's defaults, and detail.y (relief
-    depth or displacement scale) its displacement's scale."""
+    depth or displacement scale) its displacement's scale. A metallic-roughness map is
+    packed for PBR materials only (the others do not read metallic and roughness)."""
     rec = _records(len(materials), layouts.Material)
     lit = rec["lit"]
 
@@ -205,14 +206,20 @@ def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> 
     for i, m in enumerate(materials):
         if m.relief is not None and m.displacement is not None:
             raise ValueError(f"material {i} has both relief and displacement; it takes one of them")
+        pbr = m.shading == "pbr"
         lit["color"][i, :3] = m.color
         lit["specular"][i, :3] = m.specular
         lit["emission"][i, :3] = m.emission
         lit["ka"][i], lit["kd"][i], lit["ks"][i], lit["shininess"][i] = m.ka, m.kd, m.ks, m.shininess
+        lit["metallic"][i], lit["roughness"][i], lit["occlusion"][i] = m.metallic, m.roughness, 1.0
+        lit["pbr"][i] = 1 if pbr else 0
         rec["shading"][i] = SHADING_MODES.index(m.shading)
         rec["cull_back"][i] = 0 if m.double_sided else 1
         rec["double_sided"][i] = 1 if m.double_sided else 0
-        rec["maps"][i] = [slot(t) for t in m.maps[:4]]
+        maps = [slot(t) for t in m.maps[:7]]
+        rec["maps"][i] = maps[:4]
+        rec["maps2"][i] = maps[4] if pbr else -1, maps[5], maps[6], -1
+        rec["occlusion_strength"][i] = m.occlusion_strength
         relief = m.relief if m.relief is not None else Relief   # the class: its defaults
         rec["relief_map"][i] = slot(m.relief.map) if m.relief is not None else -1
         rec["displace_map"][i] = slot(m.displacement.map) if m.displacement is not None else -1
@@ -220,7 +227,7 @@ def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> 
         rec["relief_binary"][i] = relief.binary_steps
         rec["relief_shadow"][i] = 1 if relief.shadow_steps else 0
         depth = m.displacement.scale if m.displacement is not None else relief.depth
-        rec["detail"][i, :3] = m.bump_strength, depth, relief.shadow_steps
+        rec["detail"][i] = m.bump_strength, depth, relief.shadow_steps, m.normal_scale
     return _words(rec)
 
 

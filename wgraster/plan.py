@@ -34,7 +34,7 @@ from .packing import (
     VIEW_PLANES_STRIDE,
     VIEW_RAYS_BYTES,
 )
-from .shaders import pass_bindings
+from .shaders import Modules, ShaderSource, shader_bindings
 
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
@@ -81,8 +81,10 @@ class Copy:
 class Dispatch:
     """One compute pass: shader ``name`` with ``defines``, the buffer bound to each variable
     the shader declares (``binds``: (WGSL name, Bind) pairs, sorted by name), and a grid that
-    is either fixed or read from ``indirect`` (buffer name, byte offset). Build it with
-    ``dispatch``, which checks the names against the shader."""
+    is either fixed or read from ``indirect`` (buffer name, byte offset). The shader is the
+    package's ``wgsl/<name>.wgsl`` unless ``source`` is given, with the shared modules of
+    ``modules`` replaced. Build it with ``dispatch``, which checks the names against the
+    shader."""
 
     name: str
     defines: frozenset[str]
@@ -90,6 +92,8 @@ class Dispatch:
     grid: tuple[int, int, int] = (0, 0, 0)
     indirect: tuple[str, int] | None = None
     label: str = ""         # name in frame.timings; the shader name when empty
+    source: ShaderSource | None = None
+    modules: Modules = ()
 
     @property
     def timing_name(self) -> str:
@@ -105,18 +109,19 @@ Step = Clear | Copy | Dispatch
 
 def dispatch(name: str, defines: frozenset[str], binds: dict[str, Bind | str], *,
              grid: tuple[int, int, int] = (0, 0, 0), indirect: tuple[str, int] | None = None,
-             label: str = "") -> Dispatch:
-    """A Dispatch of pass ``name`` binding each of its declared variables (WGSL names) to a
-    buffer (a name stands for the whole buffer). Raises PlanError when a declared variable is
-    left unbound or a name is not declared by the pass under these defines."""
+             label: str = "", source: ShaderSource | None = None, modules: Modules = ()) -> Dispatch:
+    """A Dispatch of pass ``name`` (from ``source`` and ``modules`` when given) binding each
+    of its declared variables (WGSL names) to a buffer (a name stands for the whole buffer).
+    Raises PlanError when a declared variable is left unbound or a name is not declared by
+    the pass under these defines."""
     full = {k: Bind(v) if isinstance(v, str) else v for k, v in binds.items()}
-    declared = pass_bindings(name, defines)
+    declared = shader_bindings(name, defines, source, modules)
     missing, extra = sorted(declared.keys() - full.keys()), sorted(full.keys() - declared.keys())
     if missing or extra:
         raise PlanError(f"pass {name} (defines {sorted(defines)}): "
                         + "; ".join(([f"unbound {missing}"] if missing else [])
                                     + ([f"not declared {extra}"] if extra else [])))
-    return Dispatch(name, defines, tuple(sorted(full.items())), grid, indirect, label)
+    return Dispatch(name, defines, tuple(sorted(full.items())), grid, indirect, label, source, modules)
 
 
 def same(*names: str) -> dict[str, str]:
@@ -219,7 +224,7 @@ def build_plan(config: FrameConfig) -> list[Step]:
     if c.num_vertices and c.gouraud:
         steps.append(dispatch("light_vertices", frozenset(lighting), {
             **same("frame", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal",
-                   "vertex_color", "textures", "texels"), **shadow_binds},
+                   "vertex_color", "textures", "texels", "colors"), **shadow_binds},
             grid=linear_grid(c.num_vertices)))
     phases = [frozenset({"VIS64"})] if c.vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     for defines in phases:
@@ -244,6 +249,6 @@ def build_plan(config: FrameConfig) -> list[Step]:
             "vertex_color": "vertex_color" if c.gouraud else "unused_read", "blocks": blocks,
             "lists": "shade_grid", **out_binds, **shadow_binds,
             **same("vis", "faces", "vert_instance", "instances", "materials", "lights", "world_pos",
-                   "world_normal", "out_color", "uvs", "textures", "texels")},
+                   "world_normal", "out_color", "uvs", "textures", "texels", "colors")},
             indirect=("shade_grid", 4 * grid)))
     return steps

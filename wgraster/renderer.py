@@ -5,9 +5,10 @@ capacities and run the frame again; then it reads the outputs back into a Frame.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
@@ -21,12 +22,14 @@ from .encode import (
     encode_instances,
     instance_key,
     lighting_defines,
+    material_defines,
     mesh_nodes,
     scene_textures,
     shadow_maps,
 )
 from .executor import TOTAL, Executor
 from .frame import OUTPUT_BUFFERS, OUTPUTS, Frame
+from .kernels import Comparison, Pass, apply_variants, insert_passes, prepare_buffers, release_buffers, shader_variants
 from .layouts import (
     CLIP_ENTRY_BYTES,
     RECORD_BYTES,
@@ -40,11 +43,46 @@ from .packing import pack_textures
 from .plan import Step, build_plan
 from .resources import BufferPool
 from .scene import Scene
-from .shaders import PipelineCache
+from .shaders import PipelineCache, ShaderSource
 from .shadows import ShadowView, shadow_views
 from .texture import Texture, texel_formats_define
 
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
+
+FORKED_MESSAGE = (
+    "this process was forked from one that had opened a wgraster Renderer: the GPU device (and "
+    "lavapipe's threads) cannot be used in a forked child, where it would hang. Start worker "
+    "processes with the 'spawn' method (multiprocessing.get_context('spawn'), "
+    "ProcessPoolExecutor(mp_context=...)) or fork before creating any Renderer")
+
+# set in a process once it has opened a device, and left set in children it forks: wgpu-native's
+# instance, its device threads and lavapipe's worker threads do not survive fork()
+_opened_device = False
+_forked_child = False
+
+
+def _after_fork_in_child() -> None:
+    global _forked_child
+    _forked_child = _forked_child or _opened_device
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+class _ProcessLock:
+    """The renderer's re-entrant lock, which first refuses use in a forked child (where a
+    lock held by another thread at fork time would never be released either)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.RLock()
+
+    def __enter__(self) -> None:
+        if _forked_child:
+            raise RuntimeError(FORKED_MESSAGE)
+        self._lock.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self._lock.release()
 
 
 class Renderer:
@@ -64,6 +102,10 @@ class Renderer:
     the view, or that all face away from the camera (back-face culled materials only); same
     pixels; also an attribute.
 
+    A renderer is not usable in a child process made by ``fork`` (``multiprocessing``'s default
+    on Linux before Python 3.14): every call there raises ``RuntimeError`` at once, as does
+    creating a renderer in the child of a process that had one. Use the ``spawn`` start method.
+
     One renderer may be shared by threads: ``render``, ``execute``, ``read_buffer`` and
     ``close`` hold a lock, so calls from several threads run one after another (each frame
     as it would alone; for frames in parallel use one renderer per thread). ``close()`` (or
@@ -78,11 +120,15 @@ class Renderer:
             raise ValueError("small_dim must be in 0..120 (one-thread triangles use 32-bit edge functions)")
         if not 1 <= chunk_triangles <= MAX_CHUNK:
             raise ValueError(f"chunk_triangles must be in 1..{MAX_CHUNK}")
+        global _opened_device
+        if _forked_child:
+            raise RuntimeError(FORKED_MESSAGE)
         # serialises the public verbs: a frame's buffers, bind groups and mappings are shared
         # state, and wgpu-native aborts the process (not an exception) when one thread
         # reallocates or submits while another's output buffer is still mapped
-        self._lock = threading.RLock()
+        self._lock = _ProcessLock()
         self._closed = False
+        _opened_device = True
         self.device, self.info = open_device(select_adapter(device), vis64)
         self.info: DeviceInfo
         self.pipelines = PipelineCache(self.device)
@@ -99,6 +145,9 @@ class Renderer:
         self.clip_capacity = 1 << 10
         self.retries = 0            # frames re-run after an overflow (tests read this)
         self.uploads = 0            # geometry uploads (tests read this)
+        self._passes: list[Pass] = []                   # custom passes, in the order added
+        self._variants: dict[str, ShaderSource] = {}    # replaced passes and shared modules
+        self._image = (0, 0)        # (height, width) of the last frame: shapes read_buffer's pixels
         self._reset_keys()
 
     def _reset_keys(self) -> None:
@@ -122,7 +171,11 @@ class Renderer:
 
     def close(self) -> None:
         """Release the GPU buffers, bind groups, query set, compiled pipelines and the device,
-        now. Closing again does nothing; any other use afterwards raises ``RuntimeError``."""
+        now. Closing again does nothing; any other use afterwards raises ``RuntimeError``. In a
+        forked child it only marks the renderer closed: the device belongs to the parent."""
+        if _forked_child:
+            self._closed = True
+            return
         with self._lock:
             if self._closed:
                 return
@@ -163,11 +216,69 @@ class Renderer:
             self._check_open()
             return self.executor.execute(plan, reads, profile)
 
-    def read_buffer(self, name: str, dtype: np.dtype | type = np.uint8) -> np.ndarray:
-        """The current contents of buffer ``name`` (``resources.BUFFERS``), viewed as ``dtype``."""
+    def read_buffer(self, name: str, dtype: np.dtype | type | None = None) -> np.ndarray:
+        """The current contents of buffer ``name`` (``resources.BUFFERS`` or a custom pass's):
+        by default its elements with the dtype the shaders declare (structured where it
+        holds structs), as many as the last frame used, per-pixel buffers shaped (height,
+        width); with ``dtype``, all its bytes viewed as that."""
         with self._lock:
             self._check_open()
-            return self.executor.read_buffer(name).view(dtype)
+            raw = self.executor.read_buffer(name)
+            return self.pool.typed(name, raw, self._image) if dtype is None else raw.view(dtype)
+
+    # -- custom passes and shader variants (kernels.py) ---------------------------------------
+    @property
+    def passes(self) -> tuple[Pass, ...]:
+        """The custom passes every frame runs, in the order they were added."""
+        return tuple(self._passes)
+
+    def add_pass(self, p: Pass) -> None:
+        """Run custom pass ``p`` in every later frame (see ``Pass``); its buffers are made
+        with the next frame."""
+        if not isinstance(p, Pass):
+            raise TypeError(f"add_pass takes a wgraster.Pass, not {type(p).__name__}")
+        with self._lock:
+            self._check_open()
+            if any(q.name == p.name for q in self._passes):
+                raise ValueError(f"a pass called {p.name!r} was already added (remove_pass it first)")
+            taken = sorted({b for q in self._passes for b in q.buffers} & p.buffers.keys())
+            if taken:
+                raise ValueError(f"pass {p.name}: buffers {taken} belong to another pass")
+            self._passes.append(p)
+
+    def remove_pass(self, name: str) -> None:
+        """Stop running custom pass ``name`` and release its buffers."""
+        with self._lock:
+            self._check_open()
+            p = next((q for q in self._passes if q.name == name), None)
+            if p is None:
+                raise ValueError(f"no custom pass {name!r} (have {[q.name for q in self._passes]})")
+            self._passes.remove(p)
+            release_buffers(self.pool, p)
+
+    @property
+    def variants(self) -> dict[str, str]:
+        """The replaced built-in passes and shared modules: name -> the variant's origin."""
+        return {name: src.origin for name, src in self._variants.items()}
+
+    def replace_shader(self, name: str, wgsl: str | os.PathLike | None) -> None:
+        """Compile built-in pass ``name`` (``"raster_tile"``) or shared module ``name``
+        (``"lighting"``, in every pass that imports it) from ``wgsl`` (a path or WGSL text)
+        in every later frame; ``None`` goes back to the built-in one. The variant must declare
+        the bindings of the built-in pass (checked when a frame is planned)."""
+        with self._lock:
+            self._check_open()
+            self._variants.pop(name, None)
+            self._variants.update(shader_variants({name: wgsl}))
+
+    def compare(self, scene: Scene, camera: Camera, variants: dict[str, str | os.PathLike],
+                outputs: str | Iterable[str] = DEFAULT_OUTPUTS, profile: bool = False) -> Comparison:
+        """Render ``scene`` with the renderer's shaders and with ``variants`` (pass or module
+        name -> WGSL path or text, over the renderer's own), and compare the two frames
+        (``kernels.Comparison``: both frames, differing pixels per output, a mask)."""
+        with self._lock:
+            builtin = self.render(scene, camera, outputs, profile)
+            return Comparison.of(builtin, self.render(scene, camera, outputs, profile, variants=variants))
 
     # -- a frame -----------------------------------------------------------------------------
     def _upload_scene(self, mn: MeshNodes) -> None:
@@ -206,7 +317,7 @@ class Renderer:
             outputs=frozenset(["out_color"] + [OUTPUT_BUFFERS[o][0] for o in outputs]),
             gouraud=any(m.shading == "gouraud" for m in mats), shadows=shadow_maps(views),
             features=lighting_defines(scene.lights) | texel_formats_define(textures)
-            | ({"DETAIL"} if any(m.uses_textures for m in mats) else set()),
+            | material_defines(mats, geo.colors),
             generated=geo.num_generated, occlusion_culling=self.occlusion_culling,
             cluster_culling=self.cluster_culling, single_instance=len(mn.nodes) == 1,
             transform=self._world_stale, chunk_triangles=self.chunk_triangles,
@@ -214,17 +325,42 @@ class Renderer:
             clip_capacity=self.clip_capacity)
 
     def render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str] = DEFAULT_OUTPUTS,
-               profile: bool = False) -> Frame:
+               profile: bool = False, *, read: Iterable[str] = (),
+               variants: dict[str, str | os.PathLike | None] | None = None) -> Frame:
         """Render ``scene`` through ``camera`` and read back ``outputs`` (any of
         ``OUTPUTS``, or one name as a string; all but ``color_linear`` by default).
         ``frame.timings`` holds ms per pass (GPU timestamps where trustworthy, or with
-        ``profile=True`` wall clock per pass), plus ``total``."""
+        ``profile=True`` wall clock per pass; custom passes by their names), plus ``total``.
+        ``read``: buffers (``resources.BUFFERS`` names or custom passes' buffers) to read
+        back into ``frame.buffers``, typed as ``read_buffer`` types them. ``variants``:
+        shader replacements for this frame only, over those of ``replace_shader``."""
         with self._lock:
             self._check_open()
-            return self._render(scene, camera, outputs, profile)
+            return self._render(scene, camera, outputs, profile, read, variants)
 
-    def _render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str], profile: bool) -> Frame:
+    def render_views(self, scene: Scene, cameras: Iterable[Camera],
+                     outputs: str | Iterable[str] = DEFAULT_OUTPUTS) -> Iterator[Frame]:
+        """Render ``scene`` through each of ``cameras`` in turn, yielding one ``Frame`` per
+        camera, lazily (each frame's arrays are its own). The cameras are checked before the
+        first frame (a ``TypeError`` names the first that is not a ``Camera``). The first frame
+        uploads the scene and compiles what it needs; the others upload only per-frame
+        constants and skip the vertex transform, so long as the scene is left unchanged
+        between frames (a change is picked up, as by ``render``)."""
+        cameras = list(cameras)
+        for i, camera in enumerate(cameras):
+            if not isinstance(camera, Camera):
+                raise TypeError(f"render_views: cameras[{i}] is a {type(camera).__name__}, not a wgraster.Camera")
+        for camera in cameras:
+            yield self.render(scene, camera, outputs)
+
+    def _render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str], profile: bool,
+                read: Iterable[str] = (), variants: dict | None = None) -> Frame:
         t_start = time.perf_counter()
+        read = list(dict.fromkeys((read,) if isinstance(read, str) else read))
+        shaders = dict(self._variants)
+        for name, wgsl in (variants or {}).items():
+            shaders.pop(name, None)
+            shaders.update(shader_variants({name: wgsl}))
         outputs = tuple(dict.fromkeys((outputs,) if isinstance(outputs, str) else outputs))
         unknown = [o for o in outputs if o not in OUTPUTS]
         if unknown:
@@ -241,8 +377,14 @@ class Renderer:
             for name, data in encode_frame(scene, camera, mn, views, textures, config, self.small_dim).items():
                 self.pool.upload(name, data)
             self._upload_textures(textures)
+            prepare_buffers(self.pool, config, self._passes)
+            plan = insert_passes(apply_variants(build_plan(config), shaders), config, self._passes, shaders)
+            absent = [b for b in read if b not in self.pool]
+            if absent:
+                self.pool.spec(absent[0])       # an unknown name raises, naming the known ones
+                raise ValueError(f"render(read=...): buffers {absent} are not part of this frame")
             reads = sorted(b for b in config.outputs if b != "out_color" or "color" in outputs) + ["status"]
-            data, timings = self.execute(build_plan(config), reads, profile)
+            data, timings = self.execute(plan, reads + [b for b in read if b not in reads], profile)
             self._world_stale = False
             status = data["status"].view(np.uint32)
             if status[STATUS_NONFINITE]:
@@ -253,9 +395,12 @@ class Renderer:
                 break
             self._grow(int(status[STATUS_RECORDS_MAX]), int(status[STATUS_LIST_MAX]), int(status[STATUS_CLIP_MAX]))
         timings[TOTAL] = (time.perf_counter() - t_start) * 1e3
-        return Frame.from_buffers(camera, outputs, data, timings, meta={
+        self._image = (camera.height, camera.width)
+        frame = Frame.from_buffers(camera, outputs, data, timings, meta={
             "device": self.info.name, "visibility_path": self.info.visibility_path,
             "width": camera.width, "height": camera.height})
+        frame.buffers = {b: self.pool.typed(b, data[b], self._image) for b in read}
+        return frame
 
     def _grow(self, records: int, entries: int, clipped: int) -> None:
         """After an overflow: enlarge the record / tile-list / clip-list buffers to what the

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
+from . import layouts as L
 from .config import FrameConfig
 from .layouts import (
     CLIP_ENTRY_BYTES,
@@ -21,7 +22,7 @@ from .layouts import (
 from .plan import DISPATCH_BYTES, GRID_WORDS
 
 STORAGE = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
-UNIFORM = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+UNIFORM = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC   # COPY_SRC: read_buffer
 INDIRECT = STORAGE | wgpu.BufferUsage.INDIRECT
 STAGING = wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST
 TIMESTAMPS = wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC
@@ -33,18 +34,23 @@ class BufferSpec:
     array uploaded into it (``BufferPool.upload``). ``exact``: reallocated whenever its size
     changes (else only when it must grow). ``readback``: read by the host after frames, so
     mappable where the adapter allows (``DeviceInfo.direct_reads``). ``when``: the frames
-    that use it; it is released in the others."""
+    that use it; it is released in the others. ``dtype``: one element as the shaders declare
+    it (a structured dtype of ``layouts`` for an array of structs), what ``read_buffer``
+    returns; ``per_pixel``: one element per pixel of the camera's image, read back as
+    ``(height, width)`` elements."""
 
     usage: int
     size: Callable[[FrameConfig], int] | None = None
     exact: bool = True
     readback: bool = False
     when: Callable[[FrameConfig], bool] | None = None
+    dtype: np.dtype = L.U32
+    per_pixel: bool = False
 
 
-def _output(bytes_per_pixel: int, name: str) -> BufferSpec:
-    return BufferSpec(STORAGE, lambda c: c.pixels * bytes_per_pixel, readback=True,
-                      when=lambda c: name in c.outputs)
+def _output(dtype: np.dtype, name: str) -> BufferSpec:
+    return BufferSpec(STORAGE, lambda c: c.pixels * dtype.itemsize, readback=True,
+                      when=lambda c: name in c.outputs, dtype=dtype, per_pixel=True)
 
 
 def _shadows(c: FrameConfig) -> bool:
@@ -55,48 +61,58 @@ def _tiles(c: FrameConfig) -> int:
     return c.max_tiles * 4
 
 
+U8 = np.dtype(np.uint8)
+RGBA8 = np.dtype((U8, (4,)))
+VEC2F = np.dtype((L.F32, (2,)))
+VEC3F = np.dtype((L.F32, (3,)))
+VEC3U = np.dtype((L.U32, (3,)))
+
+
 BUFFERS: dict[str, BufferSpec] = {
     # geometry (encode.encode_geometry)
-    "positions": BufferSpec(STORAGE),
-    "normals": BufferSpec(STORAGE),
-    "faces": BufferSpec(STORAGE),
+    "positions": BufferSpec(STORAGE, dtype=L.VEC4F),
+    "normals": BufferSpec(STORAGE, dtype=L.VEC4F),
+    "faces": BufferSpec(STORAGE, dtype=VEC3U),
     "vert_instance": BufferSpec(STORAGE),
-    "uvs": BufferSpec(STORAGE),
-    "clusters": BufferSpec(STORAGE),
-    "tess_rows": BufferSpec(STORAGE),
-    "tess_source": BufferSpec(STORAGE),
-    "tess_params": BufferSpec(UNIFORM),
+    "uvs": BufferSpec(STORAGE, dtype=VEC2F),
+    "colors": BufferSpec(STORAGE, dtype=L.VEC4F),    # one placeholder entry when no mesh has vertex colours
+    "clusters": BufferSpec(STORAGE, dtype=L.Cluster),
+    "tess_rows": BufferSpec(STORAGE, dtype=L.VEC4U),
+    "tess_source": BufferSpec(STORAGE, dtype=L.TessVertex),
+    "tess_params": BufferSpec(UNIFORM, dtype=L.TessParams),
     # per scene and per frame (encode.encode_frame, encode_instances, encode_textures)
-    "frame": BufferSpec(UNIFORM, exact=False),
-    "view_planes": BufferSpec(STORAGE, exact=False),
-    "chunk": BufferSpec(UNIFORM, exact=False),
-    "instances": BufferSpec(STORAGE, exact=False),
-    "materials": BufferSpec(STORAGE, exact=False),
-    "lights": BufferSpec(UNIFORM, exact=False),
-    "textures": BufferSpec(STORAGE),
+    "frame": BufferSpec(UNIFORM, exact=False, dtype=L.FrameBuffer),
+    "view_planes": BufferSpec(STORAGE, exact=False, dtype=L.F32),
+    "chunk": BufferSpec(UNIFORM, exact=False, dtype=L.ChunkSlot),
+    "instances": BufferSpec(STORAGE, exact=False, dtype=L.Instance),
+    "materials": BufferSpec(STORAGE, exact=False, dtype=L.Material),
+    "lights": BufferSpec(UNIFORM, exact=False, dtype=L.Light),
+    "textures": BufferSpec(STORAGE, dtype=L.TextureInfo),
     "texels": BufferSpec(STORAGE),
-    "shadow_frames": BufferSpec(UNIFORM, exact=False, when=_shadows),
-    "shadow_views": BufferSpec(STORAGE, exact=False, when=_shadows),
+    "shadow_frames": BufferSpec(UNIFORM, exact=False, when=_shadows, dtype=L.FrameBuffer),
+    "shadow_views": BufferSpec(STORAGE, exact=False, when=_shadows, dtype=L.ShadowView),
     # written by the passes
-    "world_pos": BufferSpec(STORAGE, lambda c: c.num_vertices * 16),
-    "world_normal": BufferSpec(STORAGE, lambda c: c.num_vertices * 16),
-    "vertex_color": BufferSpec(STORAGE, lambda c: c.num_vertices * 32, when=lambda c: c.gouraud),
+    "world_pos": BufferSpec(STORAGE, lambda c: c.num_vertices * 16, dtype=L.VEC4F),
+    "world_normal": BufferSpec(STORAGE, lambda c: c.num_vertices * 16, dtype=L.VEC4F),
+    "vertex_color": BufferSpec(STORAGE, lambda c: c.num_vertices * 32, when=lambda c: c.gouraud,
+                               dtype=np.dtype((L.VEC4F, (2,)))),
     "shadow_maps": BufferSpec(STORAGE, lambda c: 4 * c.shadow_texels, when=_shadows),
-    "vis": BufferSpec(STORAGE, lambda c: c.pixels * 8),
-    "out_color": _output(4, "out_color"),
-    "out_linear": _output(16, "out_linear"),
-    "out_depth": _output(4, "out_depth"),
-    "out_normal": _output(12, "out_normal"),
-    "out_ids": _output(8, "out_ids"),
+    "vis": BufferSpec(STORAGE, lambda c: c.pixels * 8, dtype=L.VEC2U, per_pixel=True),
+    "out_color": _output(RGBA8, "out_color"),
+    "out_linear": _output(L.VEC4F, "out_linear"),
+    "out_depth": _output(L.F32, "out_depth"),
+    "out_normal": _output(VEC3F, "out_normal"),
+    "out_ids": _output(L.VEC2I, "out_ids"),
     "tile_count": BufferSpec(STORAGE, _tiles),
     "tile_fill": BufferSpec(STORAGE, _tiles),
     "tile_wide": BufferSpec(STORAGE, _tiles),
     "tile_occluder": BufferSpec(STORAGE, _tiles),
     "tile_offset": BufferSpec(STORAGE, _tiles),
     "tile_queue": BufferSpec(STORAGE, _tiles),
-    "records": BufferSpec(STORAGE, lambda c: c.record_capacity * RECORD_BYTES, exact=False),
+    "records": BufferSpec(STORAGE, lambda c: c.record_capacity * RECORD_BYTES, exact=False, dtype=L.RasterTri),
     "tile_list": BufferSpec(STORAGE, lambda c: c.list_capacity * 4, exact=False),
-    "clip_list": BufferSpec(STORAGE, lambda c: c.clip_capacity * CLIP_ENTRY_BYTES, exact=False),
+    "clip_list": BufferSpec(STORAGE, lambda c: c.clip_capacity * CLIP_ENTRY_BYTES, exact=False,
+                            dtype=L.ClipEntry),
     "cluster_list": BufferSpec(STORAGE, lambda c: (-(-c.chunk_triangles // CLUSTER) + 1) * 4),
     "cluster_grid": BufferSpec(INDIRECT, lambda c: 16, exact=False),
     "status": BufferSpec(STORAGE, lambda c: STATUS_WORDS * 4, exact=False, readback=True),
@@ -107,14 +123,15 @@ BUFFERS: dict[str, BufferSpec] = {
     # and for coherent and pair blocks a CoherentBlock, for few blocks a FewBlock
     # (shared/outputs.wgsl)
     "pixel_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * 4),
-    "coherent_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * COHERENT_BLOCK_BYTES),
-    "few_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * FEW_BLOCK_BYTES),
+    "coherent_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * COHERENT_BLOCK_BYTES,
+                                  dtype=L.CoherentBlock),
+    "few_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * FEW_BLOCK_BYTES, dtype=L.FewBlock),
     # placeholders bound where a pass's variable has nothing to read or write this frame
-    "unused": BufferSpec(STORAGE, lambda c: 16, exact=False),
-    "unused_read": BufferSpec(STORAGE, lambda c: 256, exact=False),
+    "unused": BufferSpec(STORAGE, lambda c: 16, exact=False, dtype=U8),
+    "unused_read": BufferSpec(STORAGE, lambda c: 256, exact=False, dtype=U8),
     # the executor's
-    "staging": BufferSpec(STAGING, exact=False),
-    "timestamps": BufferSpec(TIMESTAMPS, exact=False),
+    "staging": BufferSpec(STAGING, exact=False, dtype=U8),
+    "timestamps": BufferSpec(TIMESTAMPS, exact=False, dtype=np.dtype("<u8")),
 }
 
 # the frame-sized buffers checked against the binding limit before any is allocated, with what
@@ -134,7 +151,30 @@ class BufferPool:
         self.direct_reads = direct_reads
         self.max_binding = int(device.limits["max-storage-buffer-binding-size"])
         self._buffers: dict[str, wgpu.GPUBuffer] = {}
+        self._declared: dict[str, BufferSpec] = {}   # buffers of custom passes (declare)
+        self._used: dict[str, int] = {}     # bytes asked for (the rest of a buffer is rounding or spare room)
         self.generation = 0
+
+    def spec(self, name: str) -> BufferSpec:
+        """How buffer ``name`` is made: its ``BUFFERS`` entry or its ``declare``d spec."""
+        spec = BUFFERS.get(name) or self._declared.get(name)
+        if spec is None:
+            raise KeyError(f"no buffer {name!r}: known are {sorted(BUFFERS.keys() | self._declared.keys())}")
+        return spec
+
+    def declare(self, name: str, spec: BufferSpec) -> None:
+        """Add buffer ``name`` (a custom pass's own) to the buffers this pool can make; a
+        declared buffer with another spec is released first."""
+        if name in BUFFERS:
+            raise ValueError(f"buffer {name!r} is one of wgraster's own (resources.BUFFERS); choose another name")
+        if self._declared.get(name, spec) != spec:
+            self.release(name)
+        self._declared[name] = spec
+
+    def undeclare(self, name: str) -> None:
+        """Release declared buffer ``name`` and forget it."""
+        self.release(name)
+        self._declared.pop(name, None)
 
     def __getitem__(self, name: str) -> wgpu.GPUBuffer:
         try:
@@ -162,7 +202,8 @@ class BufferPool:
     def ensure(self, name: str, size: int) -> wgpu.GPUBuffer:
         """Buffer ``name`` with at least ``size`` bytes (exactly, rounded to 16, for an exact
         one), made with its declared usage."""
-        spec = BUFFERS[name]
+        spec = self.spec(name)
+        self._used[name] = int(size)
         size = max(16, -(-int(size) // 16) * 16)
         b = self._buffers.get(name)
         if b is None or b.size < size or (spec.exact and b.size != size):
@@ -180,6 +221,17 @@ class BufferPool:
         b = self.ensure(name, data.nbytes)
         if data.nbytes:
             self.device.queue.write_buffer(b, 0, data)
+
+    def typed(self, name: str, raw: np.ndarray, image: tuple[int, int]) -> np.ndarray:
+        """The bytes ``raw`` read from buffer ``name`` as its elements (``BufferSpec.dtype``),
+        as many as it was last sized or filled for, shaped ``image`` (height, width) when it
+        holds one element per pixel of the image."""
+        spec = self.spec(name)
+        n = min(self._used.get(name, raw.nbytes), raw.nbytes) // spec.dtype.itemsize
+        a = np.frombuffer(raw, spec.dtype, n)
+        if spec.per_pixel and len(a) == image[0] * image[1]:
+            a = a.reshape(image + a.shape[1:])
+        return a
 
     def release(self, *names: str) -> None:
         for name in names:

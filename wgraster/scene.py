@@ -6,17 +6,24 @@ import itertools
 import math
 import numbers
 import os
-from collections.abc import Iterable
+import warnings
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .normals import vertex_normals
 from .tessellation import MAX_LEVEL
-from .texture import Texture
+from .texture import SRGB8_TABLE, Texture, srgb_to_linear
 
 _versions = itertools.count(1)
+
+# The readers behind Mesh.load, Mesh.from_trimesh, Scene.load and Scene.from_trimesh: they live
+# in wgraster.assets, which builds objects of this module's types (so this module does not
+# import it), and registers them here when the package is imported.
+ASSET_READERS: dict[str, Callable] = {}
 
 F32_MAX = float(np.finfo(np.float32).max)   # what reaches the GPU is float32: beyond this, inf
 _UNIT_TOLERANCE = 8 * np.finfo(np.float64).eps
@@ -48,6 +55,14 @@ def _flat(value) -> tuple[float, ...]:
         return tuple(np.asarray(value, dtype=np.float64).reshape(-1).tolist())
     except (TypeError, ValueError):
         return ()
+
+
+def _fraction(value, what: str) -> float:
+    """``value`` as a float in [0, 1]."""
+    x = _number(value, what)
+    if not 0 <= x <= 1:
+        raise ValueError(f"{what} must be in [0, 1], got {value!r}")
+    return x
 
 
 def _floats(value, what: str) -> tuple[float, float, float]:
@@ -95,19 +110,6 @@ class _Checked:
         raise NotImplementedError
 
 
-def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Per-vertex normals: the average of the unit normals of the faces sharing each vertex."""
-    p = positions.astype(np.float64)
-    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
-    length = np.linalg.norm(fn, axis=1, keepdims=True)
-    fn = np.divide(fn, length, out=np.zeros_like(fn), where=length > 0)
-    n = np.zeros_like(p)
-    for k in range(3):
-        n += np.stack([np.bincount(faces[:, k], fn[:, j], len(p)) for j in range(3)], axis=1)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, length, out=np.zeros_like(n), where=length > 0).astype(np.float32)
-
-
 def _check_positions(p: np.ndarray) -> None:
     if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
@@ -138,15 +140,69 @@ def _check_uvs(uv: np.ndarray | None, num_vertices: int) -> None:
         raise ValueError(f"uvs must be finite with shape ({num_vertices}, 2)")
 
 
+def _check_colors(c: np.ndarray | None, num_vertices: int) -> None:
+    if c is None:
+        return
+    if c.dtype != np.float32 or c.shape != (num_vertices, 4):
+        raise ValueError(f"mesh colors must be float32 with shape ({num_vertices}, 4), got {c.dtype} {c.shape}")
+    if not np.all((c >= 0) & (c <= 1)):       # (NaN fails both)
+        bad = np.flatnonzero(~np.all((c >= 0) & (c <= 1), axis=1))
+        raise ValueError(f"mesh colors must be in [0, 1] (linear RGB(A)); vertices {bad[:5].tolist()} are not")
+
+
+def srgb_colors(colors: ArrayLike) -> np.ndarray:
+    """sRGB-encoded colours (uint8 0..255, as PLY files and trimesh's ``vertex_colors`` hold
+    them, or floats in [0, 1]), (N, 3) or (N, 4), as the linear float32 (N, 4) RGBA that
+    ``Mesh.from_arrays(colors=)`` takes. Bytes decode exactly as sRGB textures do; alpha is
+    linear in either encoding (k / 255 for bytes)."""
+    c = np.asarray(colors)
+    if c.ndim != 2 or c.shape[1] not in (3, 4):
+        raise ValueError(f"colors must have shape (N, 3) or (N, 4), got {c.shape}")
+    out = np.ones((len(c), 4), np.float32)
+    if c.dtype == np.uint8:
+        out[:, :3] = SRGB8_TABLE[c[:, :3]]
+        if c.shape[1] == 4:
+            out[:, 3] = c[:, 3] / 255
+        return out
+    if not np.issubdtype(c.dtype, np.floating):
+        raise ValueError(f"colors must be uint8 (0..255) or floats in [0, 1], got {c.dtype}")
+    f = c.astype(np.float64)
+    if not np.all((f >= 0) & (f <= 1)):
+        raise ValueError("sRGB colours other than uint8 must be floats in [0, 1]")
+    out[:, :3] = srgb_to_linear(f[:, :3])
+    if c.shape[1] == 4:
+        out[:, 3] = f[:, 3]
+    return out
+
+
+def _linear_colors(colors: ArrayLike, num_vertices: int) -> np.ndarray:
+    """``Mesh.from_arrays``'s ``colors`` as float32 (N, 4), alpha 1 when only RGB is given."""
+    c = np.asarray(colors)
+    if c.ndim != 2 or c.shape != (num_vertices, c.shape[1]) or c.shape[1] not in (3, 4):
+        raise ValueError(f"mesh colors must have shape ({num_vertices}, 3) or ({num_vertices}, 4), got {c.shape}")
+    if not np.issubdtype(c.dtype, np.floating):
+        raise ValueError(f"mesh colors must be linear floats in [0, 1], got {c.dtype} (for 8-bit or other "
+                         "sRGB-encoded colours, as PLY files hold them, pass wgraster.srgb_colors(colors))")
+    out = np.ones((num_vertices, 4), np.float32)
+    out[:, :c.shape[1]] = c
+    _check_colors(out, num_vertices)
+    if c.shape[1] == 4 and np.any(out[:, 3] < 1):
+        warnings.warn("mesh colors: alpha below 1 is kept in Mesh.colors but not rendered "
+                      "(wgraster draws opaque surfaces)", stacklevel=3)
+    return out
+
+
 class Mesh:
     """An indexed triangle mesh in model space. Faces wind counter-clockwise seen from the front.
     Build one with ``from_arrays``, ``from_trimesh`` or ``load`` (they validate the arrays)."""
 
-    def __init__(self, positions: np.ndarray, faces: np.ndarray, normals: np.ndarray, uvs: np.ndarray | None):
+    def __init__(self, positions: np.ndarray, faces: np.ndarray, normals: np.ndarray, uvs: np.ndarray | None,
+                 colors: np.ndarray | None = None):
         self.positions = positions
         self.faces = faces
         self.normals = normals
         self.uvs = uvs
+        self.colors = colors            # linear float32 RGBA per vertex, or None
         self.version = next(_versions)  # identifies the uploaded copy; bump on edits
 
     def touch(self) -> None:
@@ -155,18 +211,23 @@ class Mesh:
 
     def validate(self) -> None:
         """Check the arrays as ``from_arrays`` does (finite float32 positions, normals and uvs
-        of the right shapes, faces of integers in range); the renderer runs it whenever it
-        uploads a mesh, so edits made in place (then ``touch()``) are checked too."""
+        of the right shapes, faces of integers in range, float32 (N, 4) colours in [0, 1]); the
+        renderer runs it whenever it uploads a mesh, so edits made in place (then ``touch()``)
+        are checked too."""
         _check_positions(self.positions)
         _check_faces(self.faces, len(self.positions))
         _check_normals(self.normals, self.positions.shape)
         _check_uvs(self.uvs, len(self.positions))
+        _check_colors(self.colors, len(self.positions))
 
     @classmethod
     def from_arrays(cls, positions: ArrayLike, faces: ArrayLike, normals: ArrayLike | None = None,
-                    uvs: ArrayLike | None = None) -> Mesh:
+                    uvs: ArrayLike | None = None, colors: ArrayLike | None = None) -> Mesh:
         """Build a mesh from (N, 3) positions, (M, 3) vertex indices, optional (N, 3) normals
-        (averaged face normals when omitted) and optional (N, 2) texture coordinates."""
+        (averaged face normals when omitted), optional (N, 2) texture coordinates and optional
+        (N, 3) or (N, 4) vertex colours: linear RGB(A) floats in [0, 1], as glTF's COLOR_0,
+        which multiply the material's colour (``srgb_colors`` converts 8-bit sRGB ones; alpha
+        is stored, not rendered)."""
         p = np.asarray(positions, dtype=np.float64)
         _check_positions(p)
         f = np.asarray(faces)
@@ -183,47 +244,35 @@ class Mesh:
                 raise ValueError("normals of vertices used by faces must be non-zero")
         uv = None if uvs is None else np.asarray(uvs, dtype=np.float32)
         _check_uvs(uv, len(p))
-        return cls(p32, f.astype(np.uint32), n, uv)
+        c = None if colors is None else _linear_colors(colors, len(p))
+        return cls(p32, f.astype(np.uint32), n, uv, c)
 
     @classmethod
-    def from_trimesh(cls, mesh, smooth: bool = True) -> Mesh:
-        """Convert a ``trimesh.Trimesh`` (or a ``trimesh.Scene``, flattened). ``smooth=False``
-        ignores the file's vertex normals and averages face normals instead."""
-        import trimesh
-
-        if isinstance(mesh, trimesh.Scene):
-            geoms = [g for g in mesh.dump() if isinstance(g, trimesh.Trimesh)]
-            if not geoms:
-                raise ValueError("the trimesh scene holds no triangle meshes")
-            mesh = trimesh.util.concatenate(geoms)
-        if not isinstance(mesh, trimesh.Trimesh):
-            raise TypeError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
-        normals = None
-        if smooth and "vertex_normals" in mesh._cache.cache:
-            normals = np.asarray(mesh.vertex_normals)
-        uvs = getattr(getattr(mesh, "visual", None), "uv", None)
-        return cls.from_arrays(mesh.vertices, mesh.faces, normals, uvs)
+    def from_trimesh(cls, mesh, smooth: bool = True, crease_angle: float = 60.0) -> Mesh:
+        """Convert a ``trimesh.Trimesh`` (or a ``trimesh.Scene`` holding one mesh instance,
+        placed by its node; ``Scene.from_trimesh`` reads several), faces in the same order.
+        Normals: those the trimesh mesh was given (a file's) when ``smooth``; else computed
+        and split at edges sharper than ``crease_angle`` degrees, so that a box is a box and
+        a sphere stays smooth; ``smooth=False`` gives faceted normals. Vertex colours become
+        ``colors``; face colours split the vertices so that each face has its own. The
+        material is not read (``Scene.from_trimesh`` reads it)."""
+        return ASSET_READERS["single_mesh"](mesh, "trimesh scene", smooth=smooth, crease_angle=crease_angle)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Mesh:
-        """Load OBJ, PLY, STL, GLB, ... through trimesh."""
-        import trimesh
-
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f"mesh file not found: {path}")
-        try:
-            loaded = trimesh.load(path, process=False)
-        except Exception as exc:
-            raise ValueError(f"could not read mesh {path}: {exc}") from exc
-        return cls.from_trimesh(loaded)
+    def load(cls, path: str | os.PathLike, smooth: bool = True, crease_angle: float = 60.0) -> Mesh:
+        """Load one mesh (its geometry, normals, uvs and colours; the normals a file stores
+        are kept when ``smooth``) from OBJ, PLY, STL, glTF / GLB, ... through trimesh, as
+        ``from_trimesh``. A file that holds several meshes, or one mesh placed several
+        times, is refused: ``Scene.load`` reads it as a scene."""
+        return ASSET_READERS["load_mesh"](path, smooth=smooth, crease_angle=crease_angle)
 
     @property
     def num_triangles(self) -> int:
         return len(self.faces)
 
 
-Shading = Literal["flat", "gouraud", "phong"]
-SHADING_MODES = ("flat", "gouraud", "phong")
+Shading = Literal["flat", "gouraud", "phong", "pbr"]
+SHADING_MODES = ("flat", "gouraud", "phong", "pbr")
 
 
 @dataclass
@@ -275,19 +324,33 @@ class Displacement(_Checked):
 
 @dataclass
 class Material(_Checked):
-    """The illumination model of K. Bouatouch's course (Basic Computer Graphics) per surface, in linear RGB:
-    ``I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i`` with ``K_A = ka * color``,
-    ``K_D = kd * color``, ``K_S = ks * specular``, ``n = shininess``, ``I_E = emission``.
+    """How a surface reflects light, in linear RGB, by one of two models.
+
+    ``shading="flat" | "gouraud" | "phong"``: the illumination model of K. Bouatouch's course
+    (Basic Computer Graphics) ``I = I_E + K_A I_AL ao + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i``
+    with ``K_A = ka * color``, ``K_D = kd * color``, ``K_S = ks * specular``, ``n = shininess``,
+    ``I_E = emission``; ``metallic``, ``roughness`` and ``metallic_roughness_map`` are ignored.
+
+    ``shading="pbr"``: the glTF 2.0 metallic-roughness BRDF (the specification's Appendix B),
+    lit per pixel with interpolated normals: ``color`` is the base colour factor, ``metallic``
+    and ``roughness`` (perceptual, alpha = roughness^2) are in [0, 1],
+    ``I = I_E + c_diff I_AL ao + sum_i f(L_i, V) (N.L_i) I_i`` with
+    ``c_diff = color (1 - metallic)``; ``ka``, ``kd``, ``ks``, ``shininess`` and ``specular``
+    are ignored (docs/materials.md has the formulas and units).
 
     ``double_sided=False`` culls back faces; ``True`` draws and lights them from their own side.
 
-    Surface detail (needs the mesh's uvs; used by flat and Phong shading): ``texture``
-    scales the diffuse colour (classical texturing, sRGB texture); ``specular_map`` scales
-    ``ks`` by its red channel; ``bump_map`` perturbs the normal by Blinn's formula with height
-    ``bump_strength * red`` (world units); ``normal_map`` is a tangent-space normal map;
-    ``relief`` (a ``Relief``) ray-marches a height field per pixel; ``displacement`` (a
-    ``Displacement``) instead tessellates the mesh and moves its vertices. A material takes
-    one of the two at most.
+    Surface detail (needs the mesh's uvs; used by flat, Phong and PBR shading): ``texture``
+    scales the colour (the base-colour texture, sRGB); ``specular_map`` scales ``ks`` by its
+    red channel; ``bump_map`` perturbs the normal by Blinn's formula with height
+    ``bump_strength * red`` (world units); ``normal_map`` is a tangent-space normal map whose
+    x and y are scaled by ``normal_scale`` before normalising (glTF's normalTexture.scale);
+    ``metallic_roughness_map`` (linear; glTF's: green scales roughness, blue metallic; PBR
+    only); ``emission_map`` scales ``emission`` (sRGB); ``occlusion_map`` (linear, red) scales
+    the ambient term by ``1 + occlusion_strength * (red - 1)``; ``relief`` (a ``Relief``)
+    ray-marches a height field per pixel; ``displacement`` (a ``Displacement``) instead
+    tessellates the mesh and moves its vertices. A material takes one of the two at most.
+    A mesh's vertex colours (``Mesh.colors``) multiply ``color`` in every mode.
     """
 
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
@@ -306,14 +369,20 @@ class Material(_Checked):
     normal_map: Texture | None = None
     relief: Relief | None = None
     displacement: Displacement | None = None
+    metallic: float = 0.0
+    roughness: float = 0.5
+    metallic_roughness_map: Texture | None = None
+    emission_map: Texture | None = None
+    occlusion_map: Texture | None = None
+    occlusion_strength: float = 1.0
+    normal_scale: float = 1.0
 
     @property
     def maps(self) -> tuple[Texture | None, ...]:
-        """The texture slots, in the order the shader packs them (the last: the relief or
-        displacement height map)."""
+        """The texture slots, in the order the shader packs them (``MAP_SLOTS``, then the
+        relief or displacement height map)."""
         height = self.relief if self.relief is not None else self.displacement
-        return (self.texture, self.specular_map, self.bump_map, self.normal_map,
-                height.map if height is not None else None)
+        return tuple(getattr(self, name) for name in MAP_SLOTS) + (height.map if height is not None else None,)
 
     @property
     def uses_textures(self) -> bool:
@@ -322,7 +391,7 @@ class Material(_Checked):
     def validate(self) -> None:
         """Check (and normalise: colours become tuples of floats) the fields, the relief's and
         the displacement's; run at construction and at every render."""
-        for name in ("texture", "specular_map", "bump_map", "normal_map"):
+        for name in MAP_SLOTS:
             if getattr(self, name) is not None and not isinstance(getattr(self, name), Texture):
                 raise TypeError(f"{name} must be a wgraster.Texture")
         if self.relief is not None and not isinstance(self.relief, Relief):
@@ -344,6 +413,16 @@ class Material(_Checked):
         self.kd = _number(self.kd, "kd", 0)
         self.ks = _number(self.ks, "ks", 0)
         self.shininess = _number(self.shininess, "shininess", 0)
+        self.metallic = _fraction(self.metallic, "metallic")
+        self.roughness = _fraction(self.roughness, "roughness")
+        self.occlusion_strength = _fraction(self.occlusion_strength, "occlusion_strength")
+        self.normal_scale = _number(self.normal_scale, "normal_scale")
+
+
+# Material's texture fields in the order of the shader's slots: Material.maps (diffuse colour,
+# specular, bump, normal), then Material.maps2 (metallic-roughness, emission, occlusion).
+MAP_SLOTS = ("texture", "specular_map", "bump_map", "normal_map", "metallic_roughness_map", "emission_map",
+             "occlusion_map")
 
 
 @dataclass
@@ -578,6 +657,8 @@ class Scene:
         self.nodes: list[Node] = []
         self.lights: list[Light] = []
         self.background = background
+        self.cameras: list = []     # wgraster.FileCamera: the cameras of a loaded file (Scene.load)
+        self.up = np.array([0.0, 1.0, 0.0])     # the up axis for framing: a loaded file's
         # node -> (mesh version, world transform bytes, vertex min, vertex max): bounds()
         # runs every frame with shadow maps; a static node's vertices are transformed once
         self._vertex_bounds: dict[int, tuple] = {}
@@ -615,6 +696,37 @@ class Scene:
             raise ValueError("a node's parent must be added to the scene first")
         self.nodes.append(node)
         return node
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, *, shading: Shading | None = None, crease_angle: float = 60.0,
+             up: ArrayLike | None = None) -> Scene:
+        """A scene from an asset file (glTF / GLB, OBJ + MTL, PLY, STL, ... through trimesh):
+        one node per node of the file's graph, with its name, parent and local transform
+        (nodes that place no mesh are groups), meshes shared by the nodes that place the same
+        geometry, the materials (glTF metallic-roughness as ``shading="pbr"``, OBJ/MTL as
+        Phong; ``shading`` overrides the mode of every material, through ``phong_from_pbr``
+        for PBR ones), vertex and face colours, and a glTF file's cameras (``cameras``) and
+        KHR_lights_punctual lights (``lights``). Normals a file stores are kept; others are
+        computed and split at edges sharper than ``crease_angle`` degrees. ``up`` is the
+        file's up axis (``self.up``, for framing; glTF's is +y). What the file holds that is
+        not read gets an ``AssetWarning`` naming it; unreadable files, missing textures and
+        files with no triangles raise naming the file. docs/assets.md has the details."""
+        return ASSET_READERS["load_scene"](path, shading=shading, crease_angle=crease_angle, up=up)
+
+    @classmethod
+    def from_trimesh(cls, scene, *, shading: Shading | None = None, crease_angle: float = 60.0) -> Scene:
+        """A scene from a ``trimesh.Scene`` (or one ``trimesh.Trimesh``), as ``load`` reads a
+        file's: nodes by the scene graph, shared geometry as one Mesh, PBR and simple
+        materials, colours."""
+        return ASSET_READERS["scene_from_trimesh"](scene, shading=shading, crease_angle=crease_angle)
+
+    def node(self, name: str) -> Node:
+        """The first node named ``name``; KeyError listing the names when there is none."""
+        for node in self.nodes:
+            if node.name == name:
+                return node
+        names = ", ".join(repr(n.name) for n in self.nodes if n.name)
+        raise KeyError(f"no node named {name!r}; the scene's nodes are named {names or '(none)'}")
 
     def validate(self) -> None:
         """Run ``validate()`` on every light (and its shadow), node and mesh node's material:

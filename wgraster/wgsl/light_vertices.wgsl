@@ -4,7 +4,8 @@
 // uses on visible back faces.
 // Shadows are looked up at the vertices too (lighting at vertices includes vis(i)).
 // Reads: frame, vert_instance, instances, materials, lights, world_pos, world_normal,
-//        shadow_views, shadow_maps, textures and texels (relief self-shadowing, DETAIL).
+//        shadow_views, shadow_maps, textures and texels (relief self-shadowing, DETAIL),
+//        colors (VERTEX_COLORS: the vertex's colour multiplies the material's).
 // Writes: vertex_color[2v] (front), vertex_color[2v + 1] (back), linear rgb.
 #import types
 #import dispatch
@@ -27,6 +28,7 @@
 @group(0) @binding(9) var<storage, read> shadow_maps: array<u32>;
 @group(0) @binding(10) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(11) var<storage, read> texels: array<vec4f>;
+@group(0) @binding(12) var<storage, read> colors: array<vec4f>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
@@ -40,8 +42,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     }
     let p = world_pos[v].xyz;
     let n = world_normal[v].xyz;
-    vertex_color[2u * v] = vec4f(illuminate(materials[mi].lit, p, n, p, n), 1.0);
+    var lit = materials[mi].lit;
+#ifdef VERTEX_COLORS
+    lit.color = vec4f(lit.color.rgb * colors[v].rgb, lit.color.a);
+#endif
+    vertex_color[2u * v] = vec4f(illuminate(lit, p, n, p, n), 1.0);
     if (materials[mi].double_sided != 0u) {
-        vertex_color[2u * v + 1u] = vec4f(illuminate(materials[mi].lit, p, -n, p, -n), 1.0);
+        vertex_color[2u * v + 1u] = vec4f(illuminate(lit, p, -n, p, -n), 1.0);
     }
 }

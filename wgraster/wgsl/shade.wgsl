@@ -14,14 +14,18 @@
 // Reads: frame_uniform (the frame buffer), rays_uniform (its second half), vis (the pixel
 //        list's variant), faces, vert_instance, instances, materials, lights, world_pos,
 //        world_normal, vertex_color (Gouraud), shadow_views and shadow_maps (SHADOWS), uvs,
-//        textures and texels (DETAIL), blocks (the variant's list: with FEW few_blocks,
-//        FewBlock entries; else with COHERENT coherent_blocks, CoherentBlock entries, the
-//        pair list's (PAIRS) from the buffer's end; else pixel_blocks, block indices),
+//        textures and texels (DETAIL), colors (VERTEX_COLORS: per-vertex linear RGBA that
+//        multiplies the material's colour; flat shading takes the mean of the face's three,
+//        its colour at the centroid where it is lit), blocks (the variant's list: with FEW
+//        few_blocks, FewBlock entries; else with COHERENT coherent_blocks, CoherentBlock
+//        entries, the pair list's (PAIRS) from the buffer's end; else pixel_blocks, block
+//        indices),
 //        lists (shade_grid: the lists' lengths; the grid comes from there too, filled by
 //        background). The host binds each buffer by these variable names (wgraster/plan.py).
-//   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping)
-//   applies to flat and Phong shading; uv derivatives for mip selection come from the exact
-//   barycentrics at the neighbouring pixel centres.
+//   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping, and
+//   the glTF metallic-roughness, emission and occlusion maps, whose data channels are
+//   clamped to [0, 1]) applies to flat, Phong and PBR shading; uv derivatives for mip
+//   selection come from the exact barycentrics at the neighbouring pixel centres.
 // Writes: out_color (sRGB rgba8) always; with OUT_LINEAR out_linear (linear rgba f32),
 //         OUT_DEPTH out_depth (camera-space z, +inf background), OUT_NORMAL out_normal
 //         (world-space unit normal, 0 background), OUT_IDS out_ids (triangle id within its
@@ -76,6 +80,7 @@
 // catches the memory the copies keep).
 @group(0) @binding(21) var<uniform> rays_uniform: ViewRays;
 @group(0) @binding(22) var<storage, read> lists: array<u32, GRID_WORDS>;
+@group(0) @binding(23) var<storage, read> colors: array<vec4f>;
 
 // Private copies of both, made once per thread (load_constants): lavapipe reloads a uniform
 // at every use, and the pixel loop uses the frame's fields (image size, view, eye, ambient,
@@ -195,9 +200,14 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
         at = pos;
     }
     var lit = t.lit;
+#ifdef VERTEX_COLORS
+    let w = select(b, vec3f(1.0 / 3.0), t.shading == SHADING_FLAT);
+    let vc = w.x * colors[f.x].rgb + w.y * colors[f.y].rgb + w.z * colors[f.z].rgb;
+    lit.color = vec4f(lit.color.rgb * vc, lit.color.a);
+#endif
 #ifdef DETAIL
     let m = materials[t.mi];
-    if (any(m.maps >= vec4i(0)) || m.relief_map >= 0) {
+    if (any(m.maps >= vec4i(0)) || m.relief_map >= 0 || any(m.maps2 >= vec4i(0))) {
         let t0 = uvs[f.x];
         let t1 = uvs[f.y];
         let t2 = uvs[f.z];
@@ -223,7 +233,19 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
             n = bump_normal(m.maps.z, m.detail.x, uv, n, tf);
         }
         if (m.maps.w >= 0 && tf.ok) {
-            n = mapped_normal(m.maps.w, uv, duvdx, duvdy, n, tf);
+            n = mapped_normal(m.maps.w, uv, duvdx, duvdy, n, tf, m.detail.w);
+        }
+        if (m.maps2.x >= 0) {       // glTF's channels: green roughness, blue metallic
+            let mr = clamp(sample_texture(m.maps2.x, uv, duvdx, duvdy), vec4f(0.0), vec4f(1.0));
+            lit.roughness = lit.roughness * mr.g;
+            lit.metallic = lit.metallic * mr.b;
+        }
+        if (m.maps2.y >= 0) {
+            lit.emission = vec4f(lit.emission.rgb * sample_texture(m.maps2.y, uv, duvdx, duvdy).rgb, lit.emission.a);
+        }
+        if (m.maps2.z >= 0) {
+            let ao = clamp(sample_texture(m.maps2.z, uv, duvdx, duvdy).r, 0.0, 1.0);
+            lit.occlusion = 1.0 + m.occlusion_strength * (ao - 1.0);
         }
     }
 #endif
@@ -255,7 +277,9 @@ fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
                Lit(select(t0.lit.color, t1.lit.color, b), select(t0.lit.specular, t1.lit.specular, b),
                    select(t0.lit.emission, t1.lit.emission, b), select(t0.lit.ka, t1.lit.ka, b),
                    select(t0.lit.kd, t1.lit.kd, b), select(t0.lit.ks, t1.lit.ks, b),
-                   select(t0.lit.shininess, t1.lit.shininess, b)),
+                   select(t0.lit.shininess, t1.lit.shininess, b), select(t0.lit.metallic, t1.lit.metallic, b),
+                   select(t0.lit.roughness, t1.lit.roughness, b), select(t0.lit.occlusion, t1.lit.occlusion, b),
+                   select(t0.lit.pbr, t1.lit.pbr, b)),
                select(t0.ids, t1.ids, b));
 }
 #endif

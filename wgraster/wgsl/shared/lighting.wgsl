@@ -1,12 +1,17 @@
 // The illumination model of Bouatouch's course (Basic Computer Graphics), per light i:
-//   I = I_E + K_A I_AL + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i
+//   I = I_E + K_A I_AL ao + sum_i [K_D (N.L_i) + K_S (V.R_i)^n] I_i
 // with K_A = ka * color, K_D = kd * color, K_S = ks * specular, and each light's term
-// scaled by its shadow-map visibility and relief self-shadowing. Needs `lights`, `frame`,
-// `shadow_views`, `textures` and `texels` declared by the including pass, and shadow.wgsl's
-// `shadow_texel` (shadow_buffer.wgsl's, which reads `shadow_maps`, in wgraster's passes).
-// Distances are taken of prescaled vectors (scaled.wgsl), so 1 / d^2 neither overflows nor
-// underflows at any scale float32 positions hold.
+// scaled by its shadow-map visibility and relief self-shadowing. PBR materials (with the
+// PBR define) replace the bracket by the glTF BRDF f(L_i, V) (N.L_i) (pbr.wgsl) and K_A by
+// c_diff, through the same light loop, area-light sampling and shadow terms. Needs `lights`,
+// `frame`, `shadow_views`, `textures` and `texels` declared by the including pass, and
+// shadow.wgsl's `shadow_texel` (shadow_buffer.wgsl's, which reads `shadow_maps`, in
+// wgraster's passes). Distances are taken of prescaled vectors (scaled.wgsl), so 1 / d^2
+// neither overflows nor underflows at any scale float32 positions hold.
 #import scaled
+#ifdef PBR
+#import pbr
+#endif
 
 // Light reaching point p from light li: unit direction towards the light and intensity.
 // (Lights are read field by field: a CPU backend gathers every field of a struct copy.)
@@ -51,6 +56,33 @@ fn phong_lobe(vr: f32, n: f32) -> f32 {
     return select(pow(vr, n), 1.0, n == 0.0);
 }
 
+// What the surface reflects towards v per unit intensity of a light in unit direction l with
+// N.L = ndl > 0: the course's K_D (N.L) + K_S (V.R)^n, or for PBR materials f(l, v) (N.L).
+fn reflected(m: Lit, n: vec3f, l: vec3f, v: vec3f, ndl: f32) -> vec3f {
+#ifdef PBR
+    if (m.pbr != 0u) {
+        return pbr_brdf(m.color.rgb, m.metallic, m.roughness, n, l, v) * ndl;
+    }
+#endif
+    let r = 2.0 * ndl * n - l;
+    let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
+    return m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec;
+}
+
+// The ambient term: K_A I_AL, or for PBR materials c_diff I_AL (the diffuse light of a
+// uniform surround of radiance I_AL), times the ambient occlusion (DETAIL: an occlusion map).
+fn ambient(m: Lit) -> vec3f {
+    var k = m.ka * m.color.rgb;
+#ifdef PBR
+    k = select(k, m.color.rgb * (1.0 - m.metallic), m.pbr != 0u);
+#endif
+    var a = k * frame.ambient.rgb;
+#ifdef DETAIL
+    a *= m.occlusion;
+#endif
+    return a;
+}
+
 // Direction from p towards the viewer.
 fn view_dir(p: vec3f) -> vec3f {
     if (frame.eye.w > 0.5) {
@@ -86,7 +118,7 @@ fn area_sample(li: u32, i: u32, j: u32) -> vec3f {
     return lights[li].position.xyz + o.x * t + o.y * b;
 }
 
-// Diffuse + specular light from an area light, the light sampled as n^2 points: each is a
+// Light reflected from an area light, the light sampled as n^2 points: each is a
 // point light of intensity L cos(theta_emitter) (A / n^2) / d^2 (the integral of radiance L
 // over the emitter, by the midpoint rule on a stratified grid).
 fn area_light(m: Lit, li: u32, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
@@ -105,9 +137,7 @@ fn area_light(m: Lit, li: u32, p: vec3f, n: vec3f, v: vec3f) -> vec3f {
             if (emit <= 0.0 || ndl <= 0.0) {
                 continue;
             }
-            let r = 2.0 * ndl * n - dir;
-            let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
-            c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * (emit * weight / dist2 * k * k);
+            c += reflected(m, n, dir, v, ndl) * (emit * weight / dist2 * k * k);
         }
     }
     return c * lights[li].color.rgb;
@@ -147,7 +177,7 @@ fn light_count() -> u32 {
 // geometric normal ng, used to offset the lookup off the surface.
 fn illuminate(m: Lit, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);
-    var c = m.emission.rgb + m.ka * m.color.rgb * frame.ambient.rgb;
+    var c = m.emission.rgb + ambient(m);
     for (var i = 0u; i < light_count(); i++) {
 #ifdef AREA_LIGHTS
         if (lights[i].kind == LIGHT_AREA) {
@@ -161,10 +191,8 @@ fn illuminate(m: Lit, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
         if (ndl <= 0.0) {
             continue;
         }
-        let r = 2.0 * ndl * n - inc.dir;
-        let spec = phong_lobe(max(dot(v, r), 0.0), m.shininess);
         let vis = light_visibility(i, ps, ng, inc.dir);
-        c += (m.kd * m.color.rgb * ndl + m.ks * m.specular.rgb * spec) * inc.intensity * vis;
+        c += reflected(m, n, inc.dir, v, ndl) * inc.intensity * vis;
     }
     return c;
 }

@@ -52,13 +52,14 @@ fn bump_normal(map: i32, strength: f32, uv: vec2f, n: vec3f, f: TangentFrame) ->
     return normalize(n * length(c) + s * (bu * cross(n, f.pv) - bv * cross(n, f.pu)));
 }
 
-// Tangent-space normal map (rgb = (n + 1) / 2; x along P_u, y along P_v, z along n). n itself
-// where the texel has no direction (0.5 grey, or a filtered average of opposite normals),
-// as an interpolated vertex normal that cancels out falls back to the face normal.
-fn mapped_normal(map: i32, uv: vec2f, duvdx: vec2f, duvdy: vec2f, n: vec3f, f: TangentFrame) -> vec3f {
+// Tangent-space normal map (rgb = (n + 1) / 2; x along P_u, y along P_v, z along n), its x
+// and y times `scale` (glTF's normalTexture.scale). n itself where the texel has no
+// direction (0.5 grey, or a filtered average of opposite normals), as an interpolated vertex
+// normal that cancels out falls back to the face normal.
+fn mapped_normal(map: i32, uv: vec2f, duvdx: vec2f, duvdy: vec2f, n: vec3f, f: TangentFrame, scale: f32) -> vec3f {
     let t = normalize(f.pu - n * dot(n, f.pu));
     let b = cross(n, t) * select(-1.0, 1.0, dot(cross(n, t), f.pv) >= 0.0);
-    let m = sample_texture(map, uv, duvdx, duvdy).rgb * 2.0 - 1.0;
+    let m = (sample_texture(map, uv, duvdx, duvdy).rgb * 2.0 - 1.0) * vec3f(scale, scale, 1.0);
     let mapped = t * m.x + b * m.y + n * m.z;
     return select(n, normalize(mapped), dot(mapped, mapped) > 1e-20);
 }

@@ -63,17 +63,24 @@ struct Instance {
 const SHADING_FLAT: u32 = 0u;
 const SHADING_GOURAUD: u32 = 1u;
 const SHADING_PHONG: u32 = 2u;
+const SHADING_PBR: u32 = 3u;        // lit per pixel as Phong, by the glTF BRDF (pbr.wgsl)
 
-// The illumination model's coefficients: all that lighting reads of a material (kept apart
-// so that a pixel loads these 64 bytes, not the whole material).
+// The reflection model's coefficients: all that lighting reads of a material (kept apart
+// so that a pixel loads these 80 bytes, not the whole material). Shade scales them by the
+// material's maps and the vertex colours per pixel.
 struct Lit {
-    color: vec4f,           // linear base colour (K_D = kd * color, K_A = ka * color)
+    color: vec4f,           // linear base colour (K_D = kd * color, K_A = ka * color; PBR:
+                            // the base colour)
     specular: vec4f,        // linear specular colour (K_S = ks * specular)
     emission: vec4f,        // linear emitted intensity I_E
     ka: f32,
     kd: f32,
     ks: f32,
     shininess: f32,
+    metallic: f32,          // PBR: metalness, 0..1
+    roughness: f32,         // PBR: perceptual roughness, 0..1 (alpha = roughness^2)
+    occlusion: f32,         // ambient occlusion factor of the ambient term (1: none)
+    pbr: u32,               // 1: the glTF BRDF (SHADING_PBR), 0: the course's model
 }
 
 struct Material {
@@ -88,7 +95,13 @@ struct Material {
     relief_binary: u32,     // binary search steps
     relief_shadow: u32,     // 1: march towards each light for self-shadowing
     detail: vec4f,          // x: bump strength (world height of B = 1), y: relief depth
-                            // (world units), z: relief shadow steps
+                            // (world units), z: relief shadow steps, w: normal-map scale
+    maps2: vec4i,           // textures (index or -1): metallic-roughness (PBR), emission,
+                            // occlusion; w: -1
+    occlusion_strength: f32,    // ao = 1 + occlusion_strength * (red - 1)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // One texture: a mip chain of texels stored as texel_format says (texture.wgsl).
