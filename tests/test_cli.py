@@ -103,6 +103,7 @@ def test_area_light_flag(tmp_path):
     assert _brighter(area, ambient).sum() > 500        # the area light lights the floor and spheres
 
 
+@pytest.mark.slow
 def test_texture_flags(tmp_path):
     mesh = trimesh.creation.box()
     uv = np.c_[mesh.vertices[:, 0] + 0.5, mesh.vertices[:, 1] + 0.5]

@@ -252,6 +252,7 @@ def test_metallic_roughness_map_channels(renderer):
     np.testing.assert_array_equal(left, right)
 
 
+@pytest.mark.slow
 def test_metallic_roughness_map_is_clamped_to_one(renderer):
     """Float texels beyond [0, 1] are clamped: metallic and roughness never pass their factors."""
     light = [wr.DirectionalLight((0.3, 0.0, -1.0), intensity=2.0), wr.AmbientLight(intensity=0.2)]
@@ -263,7 +264,11 @@ def test_metallic_roughness_map_is_clamped_to_one(renderer):
     np.testing.assert_array_equal(frames[0], frames[1])
 
 
-@pytest.mark.parametrize("shading", ["phong", "pbr", "flat"])
+# the Phong cases of the map tests compile variants of their own: run with the slow tests
+PHONG_SLOW = pytest.param("phong", marks=pytest.mark.slow)
+
+
+@pytest.mark.parametrize("shading", [PHONG_SLOW, "pbr", "flat"])
 def test_emission_map_scales_emission(renderer, shading):
     em = _map([(255, 255, 255), (128, 64, 0)], srgb=True)
     mat = wr.Material(shading=shading, color=(0, 0, 0), ks=0, emission=(1.0, 0.5, 0.25), emission_map=em)
@@ -273,7 +278,7 @@ def test_emission_map_scales_emission(renderer, shading):
     np.testing.assert_allclose(right, np.broadcast_to(np.array([1.0, 0.5, 0.25]) * decoded, right.shape), rtol=1e-5)
 
 
-@pytest.mark.parametrize("shading", ["phong", "pbr"])
+@pytest.mark.parametrize("shading", [PHONG_SLOW, "pbr"])
 def test_occlusion_map_scales_the_ambient_term_by_strength(renderer, shading):
     """ao = 1 + strength (red - 1) on the ambient term; direct light is not occluded."""
     occ = _map([(255, 0, 0), (64, 255, 255)])
@@ -297,7 +302,7 @@ def _bumpy_normal_map() -> wr.Texture:
     return wr.Texture(((n + 1) / 2 * 255).round().astype(np.uint8), srgb=False, filter="bilinear")
 
 
-@pytest.mark.parametrize("shading", ["phong", "pbr"])
+@pytest.mark.parametrize("shading", [PHONG_SLOW, "pbr"])
 def test_normal_scale(renderer, shading):
     """normal_scale multiplies the tangent-space x and y before normalising: 0 gives the
     unmapped surface, and a constant texel gives normalize(s x, s y, z) (x along u, y along v)."""

@@ -282,6 +282,8 @@ UV_LAYOUTS = {
     "sheared": (np.array([[0.5, 0.2], [0.0, 0.5]]), np.array([0.4, 0.5])),
 }
 ORTHOGONAL_LAYOUTS = ("aligned", "rotated_mirrored")
+# the relief tests' sheared case (their longest) runs with the slow tests
+RELIEF_LAYOUTS = ["aligned", "rotated_mirrored", pytest.param("sheared", marks=pytest.mark.slow)]
 
 
 @pytest.mark.parametrize("shading", ["phong", "flat"])
@@ -433,7 +435,7 @@ def relief_reference(cam: wr.Camera, hmap: np.ndarray, cls_map: np.ndarray, dept
     return inside, uv0, duv, s, uv, cls
 
 
-@pytest.mark.parametrize("layout", list(UV_LAYOUTS))
+@pytest.mark.parametrize("layout", RELIEF_LAYOUTS)
 def test_relief_parallax_of_raised_square(renderer, layout):
     """Height map 128^2: a raised square (h = 1, texels 48..79 both ways, i.e. |x|, |y| <
     0.25) on a floor h = 0, relief depth D = 0.3, seen from -y at ~54 degrees from the
@@ -541,7 +543,7 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
     assert floor >= 0.99, f"binary search alone shows the floor on only {floor:.1%} (it should miss)"
 
 
-@pytest.mark.parametrize("layout", list(UV_LAYOUTS))
+@pytest.mark.parametrize("layout", RELIEF_LAYOUTS)
 def test_relief_self_shadowing(renderer, layout):
     """A raised block (h = 1, |texel cols 38..69, rows 44..83|) on a floor, D = 0.2, lit by a
     directional light 20 degrees above the horizon from -x (shadow length D / tan 20 = 0.55)
