@@ -77,9 +77,10 @@ def hand_loop(path: str, cameras: list[wr.Camera], out: str) -> dict:
     return {"seconds": time.perf_counter() - t0, "saves": saves}
 
 
-def render_only(path: str, cameras: list[wr.Camera], rounds: int = 3) -> dict:
+def render_only(path: str, cameras: list[wr.Camera], out: str, rounds: int = 3) -> dict:
     """Median seconds for all views by separate render calls and by render_views (one warm
-    renderer; the lights stay fixed, so that only the camera changes between frames)."""
+    renderer; the lights stay fixed, so that only the camera changes between frames), and
+    the seconds of each view's ``save_outputs(previews=False)`` (render_many's default)."""
     scene = wr.Scene.load(path)
     scene.lights[:] = camera_lights(cameras[0])
     separate, views = [], []
@@ -94,7 +95,12 @@ def render_only(path: str, cameras: list[wr.Camera], rounds: int = 3) -> dict:
             for _frame in r.render_views(scene, cameras):
                 pass
             views.append(time.perf_counter() - t)
-    return {"separate": statistics.median(separate), "views": statistics.median(views)}
+        saves = []
+        for i, frame in enumerate(r.render_views(scene, cameras)):
+            t = time.perf_counter()
+            frame.save_outputs(os.path.join(out, f"view_{i:03d}"), previews=False)
+            saves.append(time.perf_counter() - t)
+    return {"separate": statistics.median(separate), "views": statistics.median(views), "saves": saves}
 
 
 def many(path: str, cameras: list[wr.Camera], out: str, workers: int, lp_threads: int) -> dict:
@@ -121,7 +127,7 @@ def run_row(args: argparse.Namespace) -> dict:
         if kind in ("pillow", "loop"):
             return hand_loop(args.scene, cameras, out)
         if kind == "render":
-            return render_only(args.scene, cameras)
+            return render_only(args.scene, cameras, out)
         workers, lp = (int(x) for x in config.split("x"))
         return many(args.scene, cameras, out, workers, lp)
     finally:
@@ -182,8 +188,10 @@ def main(argv: list[str] | None = None) -> int:
         save_ms = statistics.median(loop["saves"]) * 1e3
         print(f"render alone, per view: separate render calls {render_ms:.1f} ms, render_views "
               f"{render['views'] / n * 1e3:.1f} ms ({render['separate'] / render['views']:.2f}×)")
+        bare_ms = statistics.median(render["saves"]) * 1e3
         print(f"save_outputs per view: {save_ms:.1f} ms ({save_ms / render_ms:.2f}× a render); with Pillow's PNG "
-              f"writer {statistics.median(pillow['saves']) * 1e3:.1f} ms")
+              f"writer {statistics.median(pillow['saves']) * 1e3:.1f} ms; without the previews (render_many's "
+              f"default) {bare_ms:.1f} ms ({bare_ms / render_ms:.2f}× a render)")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return 0
