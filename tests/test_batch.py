@@ -402,3 +402,27 @@ def test_the_local_default_follows_the_cores():
     """Below 16 cores this process renders (lavapipe's threads already use every core); from
     there one worker process per 8 cores."""
     assert [batch.local_workers(c) for c in (1, 2, 8, 15, 16, 24, 64)] == [0, 0, 0, 0, 2, 3, 8]
+
+
+def test_default_key_light_makes_pbr_as_bright_as_phong_of_kd_1():
+    """camera_lights gives PBR scenes a key light of irradiance pi (their diffuse BRDF is
+    albedo / pi): a white diffuse PBR plane lit head-on shows the Phong plane's kd = 1 value."""
+    from wgraster.batch import camera_lights
+
+    plane = wr.Mesh.from_arrays([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [(0, 1, 2), (0, 2, 3)])
+    cam = wr.Camera.look_at((0, 0, 3), (0, 0, 0), width=32, height=32)
+    values = {}
+    for mat in (wr.Material(shading="pbr", color=(1, 1, 1), metallic=0.0, roughness=1.0),
+                wr.Material(color=(1, 1, 1), ka=0.0, kd=1.0, ks=0.0)):
+        scene = wr.Scene()
+        scene.add(plane, material=mat)
+        lights = camera_lights(cam, scene)
+        key = next(li for li in lights if isinstance(li, wr.DirectionalLight))
+        assert key.intensity == pytest.approx(np.pi if mat.shading == "pbr" else 1.0)
+        key.direction = (0.0, 0.0, -1.0)            # head-on
+        scene.add(key)
+        with wr.Renderer() as r:
+            values[mat.shading] = r.render(scene, cam, outputs="color_linear").color_linear[16, 16, :3]
+    # PBR's diffuse lobe is (1 - F) c / pi: within Schlick's F at normal incidence (0.04) of Phong's
+    np.testing.assert_allclose(values["pbr"], values["phong"], rtol=0.05)
+    assert np.all(values["pbr"] < values["phong"])

@@ -228,12 +228,16 @@ def load_scene(path: str) -> tuple[Scene, bool]:
     return scene, not scene.lights
 
 
-def camera_lights(camera: Camera) -> list[DirectionalLight | AmbientLight]:
-    """The default lights of an unlit mesh (``load_scene``, ``wgraster render MESH``): a key
+def camera_lights(camera: Camera, scene: Scene | None = None) -> list[DirectionalLight | AmbientLight]:
+    """The default lights of an unlit scene (``load_scene``, ``wgraster render MESH``): a key
     light from the camera's side, above and to the right of it in the camera's own axes (so
-    it follows the camera and its up vector), and a dim ambient light."""
+    it follows the camera and its up vector), and a dim ambient light. The key light's
+    irradiance is 1, or pi when ``scene`` has PBR materials: their diffuse reflection is
+    albedo / pi (docs/materials.md), so they show as bright as Phong ones of ``kd = 1``."""
     right, up, back = camera.view_matrix[:3, :3]   # the rows: camera axes in world space
-    return [DirectionalLight(direction=-(0.4 * right + 0.6 * up + back)), AmbientLight(intensity=0.2)]
+    pbr = scene is not None and any(n.material is not None and n.material.shading == "pbr" for n in scene.nodes)
+    return [DirectionalLight(direction=-(0.4 * right + 0.6 * up + back), intensity=math.pi if pbr else 1.0),
+            AmbientLight(intensity=0.2)]
 
 
 def _file_key(path: str) -> tuple[str, int, int]:
@@ -416,7 +420,7 @@ def run_tasks(tasks: list[Task], out_dir: str, device: str | None = None) -> lis
                 scene, unlit = _worker.scene(task.job.scene)
                 camera = resolve_camera(task.job.camera, scene)
                 if unlit:
-                    scene.lights[:] = camera_lights(camera)
+                    scene.lights[:] = camera_lights(camera, scene)
                 t0 = time.perf_counter()
                 frame = renderer.render(scene, camera, task.outputs)
                 render_ms = (time.perf_counter() - t0) * 1e3

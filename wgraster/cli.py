@@ -411,7 +411,7 @@ def cmd_render(args) -> int:
         if args.light:
             scene.lights.clear()
         elif not scene.lights:
-            for light in camera_lights(cam):
+            for light in camera_lights(cam, scene):
                 scene.add(light)
     else:
         w, h = args.size or (800, 480)
