@@ -170,15 +170,16 @@ def test_outputs_read_in_place_and_through_staging_are_byte_identical(renderer):
     if renderer.info.adapter_type == "CPU" and wr.device.MAPPABLE in renderer.info.features:
         assert renderer.info.direct_reads
     scene, cam = demo_like_scene()
-    a = renderer.render(scene, cam, outputs=ALL)
-    with wr.Renderer() as staged:
+    # a renderer of its own: the shared one may have read other buffers through staging
+    with wr.Renderer() as direct, wr.Renderer() as staged:
+        a = direct.render(scene, cam, outputs=ALL)
         staged.pool.direct_reads = False
         b = staged.render(scene, cam, outputs=ALL)
         assert not any(staged.pool[name].usage & wgpu.BufferUsage.MAP_READ for name in staged.pool
                        if name != "staging")
-    if renderer.info.direct_reads:
-        assert renderer.pool["out_color"].usage & wgpu.BufferUsage.MAP_READ
-        assert "staging" not in renderer.pool
+        if direct.info.direct_reads:
+            assert direct.pool["out_color"].usage & wgpu.BufferUsage.MAP_READ
+            assert "staging" not in direct.pool
     for name in ALL:
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -92,6 +93,38 @@ class MeshNodes:
         """Each node's first global triangle index."""
         return np.cumsum([0] + self.triangle_counts)[:-1].tolist()
 
+    @cached_property
+    def vertex_layout(self) -> tuple[list[int], list[int], int, int]:
+        """Where each node's vertices go: its first **world** vertex (world_pos, world_normal,
+        vertex_color: a copy per node), its mesh's first **model** vertex (positions,
+        normals, uvs, colors: one copy per distinct mesh, shared by every node that draws
+        it), and the world and model vertex counts. The vertices that tessellate generates
+        for displaced nodes come first, at the same index in both (a displaced node shares
+        nothing); then each node's and each distinct mesh's, in node order."""
+        gen = [n.mesh.num_triangles * (lv + 1) * (lv + 2) // 2 if lv else 0
+               for n, lv in zip(self.nodes, self.levels, strict=True)]
+        world, model, mesh_base = [], [], {}
+        g, w, m = 0, sum(gen), sum(gen)
+        for n, lv, k in zip(self.nodes, self.levels, gen, strict=True):
+            if lv:
+                world.append(g)
+                model.append(g)
+                g += k
+                continue
+            world.append(w)
+            w += len(n.mesh.positions)
+            if id(n.mesh) not in mesh_base:
+                mesh_base[id(n.mesh)] = m
+                m += len(n.mesh.positions)
+            model.append(mesh_base[id(n.mesh)])
+        return world, model, w, m
+
+    @property
+    def vertex_delta(self) -> list[int]:
+        """Each node's first world vertex minus its first model vertex (Instance.vertex_delta)."""
+        world, model, _, _ = self.vertex_layout
+        return [a - b for a, b in zip(world, model, strict=True)]
+
     @property
     def geometry_key(self) -> tuple:
         """Equal for two frames whose uploaded geometry is the same."""
@@ -128,68 +161,72 @@ class Geometry:
 
 
 def encode_geometry(mn: MeshNodes, max_binding: int) -> tuple[Geometry, dict[str, np.ndarray]]:
-    """Positions, normals, uvs, faces and vertex -> instance of every mesh node, each mesh's
-    vertices in the order its faces first use them (first_use_order), and the clusters of its
-    triangles. Geometrically displaced nodes get their tessellation pattern instead (their
-    vertices are computed by the tessellate pass, after every other node's). When some mesh
-    has vertex colours, ``colors`` holds every vertex's (white for meshes without, the
-    parent face's interpolated ones for generated vertices); else one placeholder entry."""
+    """Positions, normals, uvs and colours of every distinct mesh once, each mesh's vertices
+    in the order its faces first use them (first_use_order); faces (world vertex indices)
+    and vertex -> instance of every mesh node; the clusters of its triangles
+    (``MeshNodes.vertex_layout`` says where each goes). Geometrically displaced nodes get
+    their tessellation pattern instead (their vertices are computed by the tessellate pass).
+    When some mesh has vertex colours, ``colors`` holds every model vertex's (white for
+    meshes without, the parent face's interpolated ones for generated vertices); else one
+    placeholder entry."""
     nodes, levels = mn.nodes, mn.levels
     for mesh in {id(n.mesh): n.mesh for n in nodes}.values():
         mesh.validate()     # each upload: arrays may have been edited in place, then touch()ed
     counts = mn.triangle_counts
     offsets = np.cumsum([0] + counts).tolist()
-    plain_v = sum(len(n.mesh.positions) for n, lv in zip(nodes, levels, strict=True) if not lv)
+    world_base, model_base, nv, nm = mn.vertex_layout
     gen_v = sum(n.mesh.num_triangles * (lv + 1) * (lv + 2) // 2 for n, lv in zip(nodes, levels, strict=True) if lv)
-    nv, nt = plain_v + gen_v, offsets[-1]
+    nt = offsets[-1]
     if nt * 12 > max_binding or nv * 16 > max_binding:
         raise ValueError(
             f"scene too large: {nt} triangles / {nv} vertices; this adapter binds at most "
             f"{max_binding // 12} triangles and {max_binding // 16} vertices")
-    pos = np.zeros((nv, 4), np.float32)
-    nrm = np.zeros((nv, 4), np.float32)
+    pos = np.zeros((nm, 4), np.float32)
+    nrm = np.zeros((nm, 4), np.float32)
     faces = np.zeros((nt, 3), np.uint32)
     vinst = np.zeros(nv, np.uint32)
-    uvs = np.zeros((nv, 2), np.float32)
+    uvs = np.zeros((nm, 2), np.float32)
     has_colors = any(n.mesh.colors is not None for n in nodes)
-    colors = np.ones((nv if has_colors else 1, 4), np.float32)
+    colors = np.ones((nm if has_colors else 1, 4), np.float32)
     rows, sources = [np.zeros((0, 4), np.uint32)], [np.zeros(0, layouts.TessVertex)]
-    v, g, src = 0, plain_v, 0
+    renumbered: dict[int, np.ndarray] = {}      # id(mesh) -> its faces in first-use numbering
+    src = 0
     for i, (n, lv) in enumerate(zip(nodes, levels, strict=True)):
-        m = n.mesh
+        m, w, mb = n.mesh, world_base[i], model_base[i]
         k = len(m.positions)
         if lv:
             if m.uvs is None:
                 raise ValueError(f"node {n.name or '?'}: geometric displacement needs the mesh's uvs")
-            r, f = tessellate(m.faces, lv, src, g)
+            r, f = tessellate(m.faces, lv, src, w)
             rows.append(r)
             source = np.zeros(k, layouts.TessVertex)
             source["p"] = np.concatenate([m.positions, m.uvs[:, :1]], 1)
             source["n"] = np.concatenate([m.normals, m.uvs[:, 1:]], 1)
             sources.append(source)
             faces[offsets[i]:offsets[i + 1]] = f
-            vinst[g:g + len(r)] = i
+            vinst[w:w + len(r)] = i
             if m.colors is not None:
-                colors[g:g + len(r)] = tessellated_colors(m.colors, m.faces, lv)
-            g += len(r)
+                colors[w:w + len(r)] = tessellated_colors(m.colors, m.faces, lv)
             src += k
             continue
-        order, renumber = first_use_order(m.faces, k)
-        pos[v:v + k, :3] = m.positions[order]
-        nrm[v:v + k, :3] = m.normals[order]
-        faces[offsets[i]:offsets[i + 1]] = renumber[m.faces] + v
-        vinst[v:v + k] = i
-        if m.uvs is not None:
-            uvs[v:v + k] = m.uvs[order]
-        if m.colors is not None:
-            colors[v:v + k] = m.colors[order]
-        v += k
+        if id(m) not in renumbered:
+            order, renumber = first_use_order(m.faces, k)
+            renumbered[id(m)] = renumber[m.faces]
+            pos[mb:mb + k, :3] = m.positions[order]
+            nrm[mb:mb + k, :3] = m.normals[order]
+            if m.uvs is not None:
+                uvs[mb:mb + k] = m.uvs[order]
+            if m.colors is not None:
+                colors[mb:mb + k] = m.colors[order]
+        faces[offsets[i]:offsets[i + 1]] = renumbered[id(m)] + w
+        vinst[w:w + k] = i
     node_of = np.repeat([-1 if lv else i for i, lv in enumerate(levels)], counts)
+    model_faces = faces.astype(np.int64) - np.repeat(mn.vertex_delta, counts)[:, None]
     arrays = {"positions": pos, "normals": nrm, "faces": faces, "vert_instance": vinst, "uvs": uvs,
               "colors": colors,
               "tess_rows": np.concatenate(rows), "tess_source": np.concatenate(sources),
-              "tess_params": np.array([(plain_v, gen_v, 0, 0)], layouts.TessParams),
-              "clusters": cluster_bounds(pos[:, :3], faces, node_of)}
+              "tess_params": np.array([(0, gen_v, 0, 0)], layouts.TessParams),
+              "clusters": cluster_bounds(pos[:, :3], model_faces, node_of)}
     return Geometry(nv, nt, gen_v, has_colors), arrays
 
 
@@ -204,7 +241,7 @@ def tessellated_colors(colors: np.ndarray, faces: np.ndarray, level: int) -> np.
 def instance_key(mn: MeshNodes, models: list[np.ndarray]) -> tuple:
     """Equal for two frames whose instances buffer is the same."""
     return (tuple(np.asarray(m, np.float64).tobytes() for m in models), mn.material_of, tuple(mn.tri_offsets),
-            mn.index, mn.levels, tuple(n.material.double_sided for n in mn.nodes))
+            mn.index, mn.levels, tuple(n.material.double_sided for n in mn.nodes), tuple(mn.vertex_delta))
 
 
 def encode_instances(mn: MeshNodes, models: list[np.ndarray]) -> np.ndarray:
@@ -218,7 +255,8 @@ def encode_instances(mn: MeshNodes, models: list[np.ndarray]) -> np.ndarray:
     cells = [max(lv, 1) ** 2 for lv in mn.levels]
     cone = [0.0 if lv or n.material.double_sided else similarity_scale(m)
             for n, m, lv in zip(mn.nodes, models, mn.levels, strict=True)]
-    return pk.pack_instances(models, list(mn.material_of), mn.tri_offsets, list(mn.index), cells, cone)
+    return pk.pack_instances(models, list(mn.material_of), mn.tri_offsets, list(mn.index), cells, cone,
+                             mn.vertex_delta)
 
 
 def scene_textures(mn: MeshNodes) -> list[Texture]:

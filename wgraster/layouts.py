@@ -96,7 +96,7 @@ Instance = struct(
     ("mirrored", U32, 140),
     ("cells", U32, 144),
     ("cone_scale", F32, 148),
-    ("_pad1", U32, 152),
+    ("vertex_delta", U32, 152),
     ("_pad2", U32, 156),
 )
 

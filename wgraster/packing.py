@@ -173,9 +173,12 @@ def pack_chunks(chunks: list[tuple[int, int]]) -> np.ndarray:
 
 
 def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offsets: list[int],
-                   node_index: list[int], cells: list[int], cone_scale: list[float] | None = None) -> np.ndarray:
+                   node_index: list[int], cells: list[int], cone_scale: list[float] | None = None,
+                   vertex_delta: list[int] | None = None) -> np.ndarray:
     """struct Instance per node. ``cone_scale[i]``: the uniform scale of node i's transform
-    when its clusters may be culled by their normal cones, else 0 (the default for all)."""
+    when its clusters may be culled by their normal cones, else 0 (the default for all).
+    ``vertex_delta[i]``: node i's first world vertex minus its mesh's first model vertex
+    (0 for all by default)."""
     rec = _records(len(models), layouts.Instance)
     for i, m in enumerate(models):
         with np.errstate(over="ignore"):
@@ -189,6 +192,7 @@ def pack_instances(models: list[np.ndarray], material_index: list[int], tri_offs
         rec["mirrored"][i] = np.linalg.det(m[:3, :3]) < 0
         rec["cells"][i] = cells[i]
         rec["cone_scale"][i] = cone_scale[i] if cone_scale is not None else 0.0
+        rec["vertex_delta"][i] = vertex_delta[i] if vertex_delta is not None else 0
     return _words(rec)
 
 

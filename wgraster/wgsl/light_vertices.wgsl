@@ -36,7 +36,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     if (v >= frame.num_vertices) {
         return;
     }
-    let mi = instances[vert_instance[v]].material;
+    let inst = vert_instance[v];
+    let mi = instances[inst].material;
     if (materials[mi].shading != SHADING_GOURAUD) {
         return;
     }
@@ -44,7 +45,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     let n = world_normal[v].xyz;
     var lit = materials[mi].lit;
 #ifdef VERTEX_COLORS
-    lit.color = vec4f(lit.color.rgb * colors[v].rgb, lit.color.a);
+    lit.color = vec4f(lit.color.rgb * colors[v - instances[inst].vertex_delta].rgb, lit.color.a);
 #endif
     vertex_color[2u * v] = vec4f(illuminate(lit, p, n, p, n), 1.0);
     if (materials[mi].double_sided != 0u) {

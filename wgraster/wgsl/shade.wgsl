@@ -113,7 +113,8 @@ fn ray_hit(t: Tri, ndc: vec2f) -> Hit {
 
 // What shading reads of a triangle: gathered once per pixel, or once per coherent block.
 struct Tri {
-    f: vec3u,
+    f: vec3u,               // world vertex indices (world_pos, world_normal, vertex_color)
+    fm: vec3u,              // the same vertices in the node's mesh (uvs, colors)
     mi: u32,
     shading: u32,
     p0: vec3f,
@@ -138,6 +139,7 @@ fn load_triangle(tri: u32) -> Tri {
 #else
     let inst = vert_instance[t.f.x];
 #endif
+    t.fm = t.f - vec3u(instances[inst].vertex_delta);
     t.mi = instances[inst].material;
     t.shading = materials[t.mi].shading;
     // two vec4 loads per vertex: position, normal
@@ -202,15 +204,15 @@ fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
     var lit = t.lit;
 #ifdef VERTEX_COLORS
     let w = select(b, vec3f(1.0 / 3.0), t.shading == SHADING_FLAT);
-    let vc = w.x * colors[f.x].rgb + w.y * colors[f.y].rgb + w.z * colors[f.z].rgb;
+    let vc = w.x * colors[t.fm.x].rgb + w.y * colors[t.fm.y].rgb + w.z * colors[t.fm.z].rgb;
     lit.color = vec4f(lit.color.rgb * vc, lit.color.a);
 #endif
 #ifdef DETAIL
     let m = materials[t.mi];
     if (any(m.maps >= vec4i(0)) || m.relief_map >= 0 || any(m.maps2 >= vec4i(0))) {
-        let t0 = uvs[f.x];
-        let t1 = uvs[f.y];
-        let t2 = uvs[f.z];
+        let t0 = uvs[t.fm.x];
+        let t1 = uvs[t.fm.y];
+        let t2 = uvs[t.fm.z];
         let uv0 = b.x * t0 + b.y * t1 + b.z * t2;
         let bx = ray_hit(t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
         let by = ray_hit(t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
@@ -269,7 +271,7 @@ fn list_index(lid: u32, wid: vec3u, nwg: vec3u, threads_per_block: u32) -> u32 {
 // t1 where b, else t0, field by field (the per-pixel choice of a two-triangle block:
 // selects cost a CPU SIMD backend far less than gathering the triangle per pixel).
 fn pick(t0: Tri, t1: Tri, b: bool) -> Tri {
-    return Tri(select(t0.f, t1.f, b), select(t0.mi, t1.mi, b), select(t0.shading, t1.shading, b),
+    return Tri(select(t0.f, t1.f, b), select(t0.fm, t1.fm, b), select(t0.mi, t1.mi, b), select(t0.shading, t1.shading, b),
                select(t0.p0, t1.p0, b), select(t0.p1, t1.p1, b), select(t0.p2, t1.p2, b),
                select(t0.m1, t1.m1, b), select(t0.m2, t1.m2, b),
                select(t0.n0, t1.n0, b), select(t0.n1, t1.n1, b), select(t0.n2, t1.n2, b),

@@ -31,9 +31,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
 #else
     let inst = vert_instance[v];
 #endif
-    let w = instances[inst].model * vec4f(positions[v].xyz, 1.0);
+    let mv = v - instances[inst].vertex_delta;     // the vertex in the node's mesh
+    let w = instances[inst].model * vec4f(positions[mv].xyz, 1.0);
     // prescaled (scaled.wgsl): the normal matrix of a node scaled by s scales normals by 1 / s
-    let m = (instances[inst].normal_matrix * vec4f(normals[v].xyz, 0.0)).xyz;
+    let m = (instances[inst].normal_matrix * vec4f(normals[mv].xyz, 0.0)).xyz;
     let n = m * prescale(m);
     let len = length(n);
     world_pos[v] = vec4f(w.xyz, 1.0);

@@ -56,7 +56,9 @@ struct Instance {
     cells: u32,             // sub-triangles per face of a tessellated (displaced) mesh, else 1
     cone_scale: f32,        // > 0: uniform scale of the model matrix, whose clusters may be
                             // culled by their normal cones (cull_clusters); 0: never
-    _pad1: u32,
+    vertex_delta: u32,      // world vertex index - model vertex index: the node's vertices in
+                            // world_pos / world_normal, its mesh's (shared by every node that
+                            // draws it) in positions / normals / uvs / colors
     _pad2: u32,
 }
 
