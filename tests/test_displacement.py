@@ -91,6 +91,7 @@ def test_shadow_follows_the_displaced_shape(renderer):
     assert dark[shadowed].all() and not dark[lit].any(), np.round(row[::10], 2)
 
 
+@pytest.mark.slow
 def test_a_new_displacement_scale_shows_in_the_next_frame(renderer):
     """Displaced vertices are recomputed every frame (tessellate, then transform), even when
     the meshes and node transforms are the last frame's: a changed displacement scale

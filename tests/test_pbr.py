@@ -232,6 +232,7 @@ def _halves(frame) -> tuple[np.ndarray, np.ndarray]:
     return c[:, :14].reshape(-1, 3), c[:, 18:].reshape(-1, 3)
 
 
+@pytest.mark.slow
 def test_metallic_roughness_map_channels(renderer):
     """Green scales roughness, blue metallic (linear bytes k / 255); red is ignored."""
     mr = _map([(255, 255, 0), (0, 51, 255)])

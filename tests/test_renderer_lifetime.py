@@ -55,6 +55,7 @@ def _child() -> None:
     print(json.dumps({"growth_per_renderer": (_rss_bytes() - before) / RENDERERS}))
 
 
+@pytest.mark.slow
 def test_closed_renderers_release_their_memory_without_the_garbage_collector() -> None:
     proc = subprocess.run([sys.executable, __file__], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -610,6 +610,7 @@ def test_point_light_shadows_in_all_six_directions(renderer, ball_mesh):
     assert not problems, "; ".join(problems) + f"; stats {stats}"
 
 
+@pytest.mark.slow
 def test_point_light_shadows_across_cube_face_seams(renderer, ball_mesh):
     """The same room stretched to 6 x 12 x 12 around the light: on the walls x = +-3 the cube
     faces meet along the lines |y| = 3 and |z| = 3, in the middle of the wall. Beads towards

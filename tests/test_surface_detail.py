@@ -514,6 +514,7 @@ def test_relief_parallax_of_raised_square(renderer, layout):
     assert edge - no_relief_edge >= 5, (edge, no_relief_edge)
 
 
+@pytest.mark.slow
 def test_relief_linear_search_finds_thin_ridge(renderer):
     """Height map 128^2 with a thin ridge (h = 1 on texel rows 60..65: 0.047 wide in v) across
     the floor, D = 0.6: the ray's full-depth uv travel L ~ 0.4, so the ridge spans ~0.1 L and the

@@ -305,6 +305,7 @@ def test_large_8bit_texture_renders_trilinear(renderer, n):
         np.testing.assert_allclose(block, np.broadcast_to(colour, block.shape), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_several_2048_textures_fit_one_scene(renderer):
     """Four 2,048^2 uint8 maps on one material (64 MiB as 8-bit texels; 256 MiB as float32,
     over lavapipe's 128 MiB binding) render: the colour map, nearest, shows its texels exactly."""

@@ -11,6 +11,7 @@ import sys
 import threading
 
 import numpy as np
+import pytest
 import trimesh
 
 import wgraster as wr
@@ -73,6 +74,7 @@ def _child() -> None:
     print(json.dumps({"sequential": sequential, "threaded": threaded, "errors": [repr(e) for e in errors]}))
 
 
+@pytest.mark.slow
 def test_two_threads_sharing_a_renderer_give_the_sequential_bytes() -> None:
     proc = subprocess.run([sys.executable, __file__], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, f"child exited with {proc.returncode}:\n{proc.stderr[-3000:]}"
