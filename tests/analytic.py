@@ -175,3 +175,13 @@ def stable(cam: wr.Camera, spheres, band_px: float = 1.5) -> np.ndarray:
         for dy in (-band_px, 0.0, band_px):
             same &= labels(cam, spheres, dx, dy)[0] == ref
     return same
+
+
+def render_mesh(renderer: wr.Renderer, mesh: wr.Mesh, material: wr.Material, lights, cam: wr.Camera,
+                transform=None, outputs=wr.OUTPUTS) -> wr.Frame:
+    """The frame of a scene of one mesh node (``material``, ``transform``) under ``lights``."""
+    scene = wr.Scene()
+    scene.add(mesh, material, transform=transform)
+    for light in lights:
+        scene.add(light)
+    return renderer.render(scene, cam, outputs=outputs)

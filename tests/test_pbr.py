@@ -73,11 +73,7 @@ def shade_pbr(mat: wr.Material, lights, p, n, v) -> np.ndarray:
 
 
 def render(renderer, mesh, material, lights, cam, transform=None, outputs=ALL):
-    scene = wr.Scene()
-    scene.add(mesh, material, transform=transform)
-    for light in lights:
-        scene.add(light)
-    return renderer.render(scene, cam, outputs=outputs)
+    return an.render_mesh(renderer, mesh, material, lights, cam, transform, outputs)
 
 
 @pytest.fixture(scope="module")

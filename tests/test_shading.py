@@ -40,11 +40,7 @@ def fine_sphere():
 
 
 def _render(renderer, mesh, material, lights, cam, transform=None, outputs=ALL):
-    scene = wr.Scene()
-    scene.add(mesh, material, transform=transform)
-    for light in lights:
-        scene.add(light)
-    return renderer.render(scene, cam, outputs=outputs)
+    return an.render_mesh(renderer, mesh, material, lights, cam, transform, outputs)
 
 
 def _quad(half: float) -> wr.Mesh:
