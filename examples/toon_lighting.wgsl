@@ -7,32 +7,14 @@
 // Directional lights travel along their direction; point, spot and area lights shine from
 // their position without falloff or cone (a toon look needs flat light). vis_i is the shadow
 // map's visibility where the frame has shadows.
-// The interface a replacement of `lighting` provides: view_dir(p) and
-// illuminate(m, p, n, ps, ng), and the `LIGHT_COUNT` pipeline constant of frames with few
-// lights. Reads `lights` and `frame` (declared by the importing pass).
+// The interface a replacement of `lighting` provides: illuminate(m, p, n, ps, ng), and
+// view_dir(p), light_count() and the `LIGHT_COUNT` pipeline constant, which it takes from
+// the shared `viewer` module. Reads `lights` and `frame` (declared by the importing pass).
 #import scaled
+#import viewer
 
 const TOON_BANDS: f32 = 3.0;
 const TOON_SPECULAR: f32 = 0.92;
-
-#ifdef LIGHT_COUNT
-override LIGHT_COUNT: u32;
-fn light_count() -> u32 {
-    return LIGHT_COUNT;
-}
-#else
-fn light_count() -> u32 {
-    return frame.num_lights;
-}
-#endif
-
-// Direction from p towards the viewer.
-fn view_dir(p: vec3f) -> vec3f {
-    if (frame.eye.w > 0.5) {
-        return unit_vector(frame.eye.xyz - p);
-    }
-    return -frame.forward.xyz;
-}
 
 fn illuminate(m: Lit, p: vec3f, n: vec3f, ps: vec3f, ng: vec3f) -> vec3f {
     let v = view_dir(p);

@@ -9,6 +9,7 @@
 // wgraster's passes). Distances are taken of prescaled vectors (scaled.wgsl), so 1 / d^2
 // neither overflows nor underflows at any scale float32 positions hold.
 #import scaled
+#import viewer
 #ifdef PBR
 #import pbr
 #endif
@@ -83,14 +84,6 @@ fn ambient(m: Lit) -> vec3f {
     return a;
 }
 
-// Direction from p towards the viewer.
-fn view_dir(p: vec3f) -> vec3f {
-    if (frame.eye.w > 0.5) {
-        return unit_vector(frame.eye.xyz - p);
-    }
-    return -frame.forward.xyz;
-}
-
 // Point s of area light l for stratified sample (i, j) of its n x n grid: a rectangle, or a
 // disc through Shirley's concentric (area-preserving) map of the square.
 fn area_sample(li: u32, i: u32, j: u32) -> vec3f {
@@ -156,21 +149,6 @@ fn light_visibility(li: u32, ps: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
 #endif
     return vis;
 }
-
-// The frame's lights, besides ambient ones. The renderer compiles frames with few lights
-// for their count (LIGHT_COUNT, a pipeline constant): a CPU backend unrolls a loop of known
-// length, and can then keep a coherent block's light loads out of its pixel loop, which the
-// mere presence of a loop of unknown length keeps it from doing.
-#ifdef LIGHT_COUNT
-override LIGHT_COUNT: u32;
-fn light_count() -> u32 {
-    return LIGHT_COUNT;
-}
-#else
-fn light_count() -> u32 {
-    return frame.num_lights;
-}
-#endif
 
 // Linear radiance leaving point p with unit shading normal n towards the viewer. Shadows are
 // looked up at ps (the pixel's point; p itself except for flat shading's centroid) with
