@@ -222,10 +222,8 @@ def test_uniform_bindings_satisfy_the_uniform_layout_rules():
     ...) whose type is a shared struct, or an array of one, is valid in the uniform address
     space, and LIGHTS_BYTES is the lights uniform's size."""
     seen = set()
-    for path in sorted(SHADER_DIR.iterdir()):
-        if not path.name.endswith(".wgsl"):
-            continue
-        for t in re.findall(r"var<uniform>\s*\w+\s*:\s*([^;]+);", _source(path.name)):
+    for path in sorted(SHADER_DIR.rglob("*.wgsl")):
+        for t in re.findall(r"var<uniform>\s*\w+\s*:\s*([^;]+);", _source(str(path.relative_to(SHADER_DIR)))):
             t = re.sub(r"\s+", "", t)
             inner = re.fullmatch(r"array<(\w+),\w+>", t)
             if (inner[1] if inner else t) in ALL.structs:

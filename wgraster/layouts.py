@@ -48,7 +48,7 @@ def _round_up(n: int, k: int) -> int:
 # ---- shared/types.wgsl ----------------------------------------------------------------------
 
 Frame = struct(
-    240,
+    256,
     ("view_proj", MAT4X4F, 0),
     ("view", MAT4X4F, 64),
     ("eye", VEC4F, 128),
@@ -65,6 +65,7 @@ Frame = struct(
     ("num_tiles", U32, 228),
     ("num_vertices", U32, 232),
     ("clip_capacity", U32, 236),
+    ("sample_shift", VEC2I, 240),
 )
 
 ClipEntry = struct(

@@ -85,8 +85,10 @@ def pack_rgba8(rgba) -> int:
 
 
 def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
-               record_capacity: int, list_capacity: int, num_vertices: int, clip_capacity: int = 0) -> np.ndarray:
-    """struct Frame, and struct ViewRays at FRAME_RAYS_OFFSET, as FRAME_BYTES / 4 uint32 words."""
+               record_capacity: int, list_capacity: int, num_vertices: int, clip_capacity: int = 0,
+               sample_shift: tuple[int, int] = (0, 0)) -> np.ndarray:
+    """struct Frame, and struct ViewRays at FRAME_RAYS_OFFSET, as FRAME_BYTES / 4 uint32 words.
+    ``sample_shift``: the raster view of one anti-aliasing sample (samples.shifts)."""
     buf = np.zeros(1, layouts.FrameBuffer)
     f, rays = buf["frame"], buf["rays"]
     f["view_proj"] = columns(camera.projection_matrix @ camera.view_matrix)
@@ -112,6 +114,7 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     f["num_tiles"] = tiles_x * tiles_y
     f["num_vertices"] = num_vertices
     f["clip_capacity"] = clip_capacity
+    f["sample_shift"] = sample_shift
     if not all(np.all(np.isfinite(f[k])) for k in ("view_proj", "view", "eye", "forward", "ambient", "guard")):
         raise ValueError("camera or ambient light values must be finite")
     for name, v in zip(layouts.ViewRays.names, view_rays(camera), strict=True):

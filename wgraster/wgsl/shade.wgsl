@@ -11,17 +11,13 @@
 //   branch a lane takes, so the modes only choose the inputs): flat lights the face
 //   centroid with the face normal, Phong the pixel with the interpolated normal, and Gouraud
 //   interpolates the vertex colours of light_vertices.
-// Reads: frame_uniform (the frame buffer), rays_uniform (its second half), vis (the pixel
-//        list's variant), faces, vert_instance, instances, materials, lights, world_pos,
-//        world_normal, vertex_color (Gouraud), shadow_views and shadow_maps (SHADOWS), uvs,
-//        textures and texels (DETAIL), colors (VERTEX_COLORS: per-vertex linear RGBA that
-//        multiplies the material's colour; flat shading takes the mean of the face's three,
-//        its colour at the centroid where it is lit), blocks (the variant's list: with FEW
+// Reads: what shared/shading.wgsl declares (the triangles, materials, lights, shadow maps
+//        and textures), vis (the pixel list's variant), blocks (the variant's list: with FEW
 //        few_blocks, FewBlock entries; else with COHERENT coherent_blocks, CoherentBlock
 //        entries, the pair list's (PAIRS) from the buffer's end; else pixel_blocks, block
-//        indices),
-//        lists (shade_grid: the lists' lengths; the grid comes from there too, filled by
-//        background). The host binds each buffer by these variable names (wgraster/plan.py).
+//        indices), lists (shade_grid: the lists' lengths; the grid comes from there too,
+//        filled by background). The host binds each buffer by these variable names
+//        (wgraster/plan.py).
 //   Surface detail (diffuse / specular textures, bump and normal maps, relief mapping, and
 //   the glTF metallic-roughness, emission and occlusion maps, whose data channels are
 //   clamped to [0, 1]) applies to flat, Phong and PBR shading; uv derivatives for mip
@@ -34,36 +30,15 @@
 //         Unrequested outputs are bound but not written.
 #import types
 #import dispatch
-#import color
-#import fixed
-#import scaled
-#import shadow
-#import shadow_buffer
-#import texture
-#import surface
-#import lighting
+#import shading
 #import outputs
 
-@group(0) @binding(0) var<uniform> frame_uniform: Frame;
 @group(0) @binding(1) var<storage, read> vis: array<vec2u>;
-@group(0) @binding(2) var<storage, read> faces: array<u32>;
-@group(0) @binding(3) var<storage, read> vert_instance: array<u32>;
-@group(0) @binding(4) var<storage, read> instances: array<Instance>;
-@group(0) @binding(5) var<storage, read> materials: array<Material>;
-@group(0) @binding(6) var<uniform> lights: array<Light, MAX_LIGHTS>;
-@group(0) @binding(7) var<storage, read> world_pos: array<vec4f>;
-@group(0) @binding(8) var<storage, read> world_normal: array<vec4f>;
-@group(0) @binding(9) var<storage, read> vertex_color: array<vec4f>;
 @group(0) @binding(10) var<storage, read_write> out_color: array<u32>;
 @group(0) @binding(11) var<storage, read_write> out_linear: array<vec4f>;
 @group(0) @binding(12) var<storage, read_write> out_depth: array<f32>;
 @group(0) @binding(13) var<storage, read_write> out_normal: array<f32>;
 @group(0) @binding(14) var<storage, read_write> out_ids: array<vec2i>;
-@group(0) @binding(15) var<storage, read> shadow_views: array<ShadowView>;
-@group(0) @binding(16) var<storage, read> shadow_maps: array<u32>;
-@group(0) @binding(17) var<storage, read> uvs: array<vec2f>;
-@group(0) @binding(18) var<storage, read> textures: array<TextureInfo>;
-@group(0) @binding(19) var<storage, read> texels: array<vec4f>;
 #ifdef FEW
 @group(0) @binding(20) var<storage, read> blocks: array<FewBlock>;
 #else
@@ -73,192 +48,14 @@
 @group(0) @binding(20) var<storage, read> blocks: array<u32>;
 #endif
 #endif
-// The camera's view rays, a uniform binding of their own (the frame buffer's second half)
-// rather than fields of `frame`: lavapipe (Mesa 22.3) can inline a uniform buffer's values
-// into a pass and then recompiles the pass at every dispatch after they were rewritten,
-// keeping each copy; camera matrices read from `frame` in shade set that off (test_memory
-// catches the memory the copies keep).
-@group(0) @binding(21) var<uniform> rays_uniform: ViewRays;
 @group(0) @binding(22) var<storage, read> lists: array<u32, GRID_WORDS>;
-@group(0) @binding(23) var<storage, read> colors: array<vec4f>;
-
-// Private copies of both, made once per thread (load_constants): lavapipe reloads a uniform
-// at every use, and the pixel loop uses the frame's fields (image size, view, eye, ambient,
-// lights' count) and the rays for every pixel; a private copy stays in registers.
-var<private> frame: Frame;
-var<private> rays: ViewRays;
-
-fn load_constants() {
-    frame = frame_uniform;
-    rays = rays_uniform;
-}
-
-// Where the view ray through NDC point ndc meets triangle t's plane, and the barycentrics
-// there (in the dual basis m1, m2 of the triangle's edges): perspective-correct
-// interpolation, solved in world space.
-struct Hit {
-    b: vec3f,
-    pos: vec3f,
-}
-
-fn ray_hit(t: Tri, ndc: vec2f) -> Hit {
-    let o = rays.origin.xyz + ndc.x * rays.origin_dx.xyz + ndc.y * rays.origin_dy.xyz;
-    let d = rays.dir.xyz + ndc.x * rays.dir_dx.xyz + ndc.y * rays.dir_dy.xyz;
-    let po = t.p0 - o;      // relative to the ray's origin first: exact far from the world origin
-    let q = dot(t.face_n, po) / dot(t.face_n, d) * d - po;
-    let b1 = dot(q, t.m1);
-    let b2 = dot(q, t.m2);
-    return Hit(vec3f(1.0 - b1 - b2, b1, b2), t.p0 + q);
-}
-
-// What shading reads of a triangle: gathered once per pixel, or once per coherent block.
-struct Tri {
-    f: vec3u,               // world vertex indices (world_pos, world_normal, vertex_color)
-    fm: vec3u,              // the same vertices in the node's mesh (uvs, colors)
-    mi: u32,
-    shading: u32,
-    p0: vec3f,
-    p1: vec3f,
-    p2: vec3f,
-    m1: vec3f,              // dual basis of the edges p1 - p0, p2 - p0 in the triangle's plane:
-    m2: vec3f,              // the barycentrics of p0 + q are dot(q, m1), dot(q, m2)
-    n0: vec3f,              // world vertex normals (zero for flat shading)
-    n1: vec3f,
-    n2: vec3f,
-    face_n: vec3f,          // unit geometric normal (flipped for mirroring instances)
-    double_sided: bool,
-    lit: Lit,
-    ids: vec2i,             // triangle id within its mesh, node index
-}
-
-fn load_triangle(tri: u32) -> Tri {
-    var t: Tri;
-    t.f = vec3u(faces[3u * tri], faces[3u * tri + 1u], faces[3u * tri + 2u]);
-#ifdef SINGLE_INSTANCE
-    let inst = 0u;      // the same for every lane: its loads below are made once per SIMD group
-#else
-    let inst = vert_instance[t.f.x];
-#endif
-    t.fm = t.f - vec3u(instances[inst].vertex_delta);
-    t.mi = instances[inst].material;
-    t.shading = materials[t.mi].shading;
-    // two vec4 loads per vertex: position, normal
-    let a0 = world_pos[t.f.x];
-    let a1 = world_pos[t.f.y];
-    let a2 = world_pos[t.f.z];
-    let b0 = world_normal[t.f.x];
-    let b1 = world_normal[t.f.y];
-    let b2 = world_normal[t.f.z];
-    t.p0 = a0.xyz;
-    t.p1 = a1.xyz;
-    t.p2 = a2.xyz;
-    if (t.shading != SHADING_FLAT) {
-        t.n0 = b0.xyz;
-        t.n1 = b1.xyz;
-        t.n2 = b2.xyz;
-    }
-    // The edges prescaled by k (scaled.wgsl): g and gg grow as the scene's scale squared and
-    // to the fourth; the dual basis, proportional to 1 / scale, is scaled back by k.
-    let k = prescale(max(abs(t.p1 - t.p0), abs(t.p2 - t.p0)));
-    let e1 = (t.p1 - t.p0) * k;
-    let e2 = (t.p2 - t.p0) * k;
-    let g = cross(e1, e2);
-    let gg = dot(g, g);
-    t.m1 = cross(e2, g) / gg * k;
-    t.m2 = cross(g, e1) / gg * k;
-    t.face_n = g * (inverseSqrt(gg) * select(1.0, -1.0, instances[inst].mirrored != 0u));
-    t.double_sided = materials[t.mi].double_sided != 0u;
-    t.lit = materials[t.mi].lit;
-    t.ids = vec2i(i32((tri - instances[inst].tri_offset) / instances[inst].cells), i32(instances[inst].node));
-    return t;
-}
 
 // Shade pixel p at gid, covered by triangle t (or write the background's outputs there where
 // `covered` is false: the arithmetic runs either way on a SIMD backend).
 fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
-#ifdef DETAIL
-    relief.enabled = 0u;    // a relief hit of the block's previous pixel is not this one's
-#endif
-    let f = t.f;
-    let p0 = t.p0;
-    let p1 = t.p1;
-    let p2 = t.p2;
-    let ndc = vec2f((f32(gid.x) + 0.5) / f32(frame.size.x) * 2.0 - 1.0,
-                    1.0 - (f32(gid.y) + 0.5) / f32(frame.size.y) * 2.0);
-    let hit = ray_hit(t, ndc);
-    let b = hit.b;
-    let pos = hit.pos;
-
-    // A visible back face of a double-sided material is lit from its own side.
-    let flip = t.double_sided && dot(t.face_n, view_dir(pos)) < 0.0;
-    let sgn = select(1.0, -1.0, flip);
-    let face_n = t.face_n * sgn;
-
-    var n = face_n;
-    var at = (p0 + p1 + p2) / 3.0;
-    if (t.shading != SHADING_FLAT) {
-        let ni = b.x * t.n0 + b.y * t.n1 + b.z * t.n2;
-        n = select(face_n, normalize(ni) * sgn, dot(ni, ni) > 1e-20);
-        at = pos;
-    }
-    var lit = t.lit;
-#ifdef VERTEX_COLORS
-    let w = select(b, vec3f(1.0 / 3.0), t.shading == SHADING_FLAT);
-    let vc = w.x * colors[t.fm.x].rgb + w.y * colors[t.fm.y].rgb + w.z * colors[t.fm.z].rgb;
-    lit.color = vec4f(lit.color.rgb * vc, lit.color.a);
-#endif
-#ifdef DETAIL
-    let m = materials[t.mi];
-    if (any(m.maps >= vec4i(0)) || m.relief_map >= 0 || any(m.maps2 >= vec4i(0))) {
-        let t0 = uvs[t.fm.x];
-        let t1 = uvs[t.fm.y];
-        let t2 = uvs[t.fm.z];
-        let uv0 = b.x * t0 + b.y * t1 + b.z * t2;
-        let bx = ray_hit(t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
-        let by = ray_hit(t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
-        let duvdx = bx.x * t0 + bx.y * t1 + bx.z * t2 - uv0;
-        let duvdy = by.x * t0 + by.y * t1 + by.z * t2 - uv0;
-        let tf = tangent_frame(p0, p1, p2, t0, t1, t2);
-        var uv = uv0;
-        if (m.relief_map >= 0 && tf.ok) {
-            relief = relief_intersect(m, uv0, n, view_dir(pos), tf);
-            uv = relief.uv;
-            n = bump_normal(m.relief_map, m.detail.y, uv, n, tf);
-        }
-        if (m.maps.x >= 0) {
-            lit.color = vec4f(lit.color.rgb * sample_texture(m.maps.x, uv, duvdx, duvdy).rgb, 1.0);
-        }
-        if (m.maps.y >= 0) {
-            lit.ks = lit.ks * sample_texture(m.maps.y, uv, duvdx, duvdy).r;
-        }
-        if (m.maps.z >= 0 && tf.ok) {
-            n = bump_normal(m.maps.z, m.detail.x, uv, n, tf);
-        }
-        if (m.maps.w >= 0 && tf.ok) {
-            n = mapped_normal(m.maps.w, uv, duvdx, duvdy, n, tf, m.detail.w);
-        }
-        if (m.maps2.x >= 0) {       // glTF's channels: green roughness, blue metallic
-            let mr = clamp(sample_texture(m.maps2.x, uv, duvdx, duvdy), vec4f(0.0), vec4f(1.0));
-            lit.roughness = lit.roughness * mr.g;
-            lit.metallic = lit.metallic * mr.b;
-        }
-        if (m.maps2.y >= 0) {
-            lit.emission = vec4f(lit.emission.rgb * sample_texture(m.maps2.y, uv, duvdx, duvdy).rgb, lit.emission.a);
-        }
-        if (m.maps2.z >= 0) {
-            let ao = clamp(sample_texture(m.maps2.z, uv, duvdx, duvdy).r, 0.0, 1.0);
-            lit.occlusion = 1.0 + m.occlusion_strength * (ao - 1.0);
-        }
-    }
-#endif
-    var radiance = illuminate(lit, at, n, pos, face_n);
-    if (t.shading == SHADING_GOURAUD) {
-        let side = select(0u, 1u, flip);
-        radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +
-                   b.z * vertex_color[2u * f.z + side].rgb;
-    }
-    write_pixel(p, covered, pack4x8unorm(vec4f(linear_to_srgb(radiance), 1.0)), vec4f(radiance, 1.0),
-                -(frame.view * vec4f(pos, 1.0)).z, n, t.ids);
+    let s = shade_surface(t, pixel_ndc(vec2f(gid) + 0.5));
+    write_pixel(p, covered, pack4x8unorm(vec4f(linear_to_srgb(s.radiance), 1.0)), vec4f(s.radiance, 1.0),
+                -(frame.view * vec4f(s.pos, 1.0)).z, s.n, t.ids);
 }
 
 // thread -> its place in background's list (the grid covers whole workgroups, and whole

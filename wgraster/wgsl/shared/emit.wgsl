@@ -82,9 +82,10 @@ fn record_large(t: RasterTri) {
 
 // Snap, cull, bound and route one (possibly clipped) triangle.
 fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: bool) {
-    var v0 = snap(c0.xy / c0.w, frame.size);
-    var v1 = snap(c1.xy / c1.w, frame.size);
-    var v2 = snap(c2.xy / c2.w, frame.size);
+    // a sample's raster view moves the vertices, so that its pixel centres are the samples
+    var v0 = snap(c0.xy / c0.w, frame.size) - frame.sample_shift;
+    var v1 = snap(c1.xy / c1.w, frame.size) - frame.sample_shift;
+    var v2 = snap(c2.xy / c2.w, frame.size) - frame.sample_shift;
     var z = vec3f(c0.z / c0.w, c1.z / c1.w, c2.z / c2.w);
     var area = edge(v0, v1, v2);
     if (area == 0li) {
