@@ -21,7 +21,7 @@ ENUMERATIONS = {"WRAPS": "WRAP", "FILTERS": "FILTER", "SHADING_MODES": "SHADING"
 # WGSL families the host reads or writes by index: each member needs a host copy
 MIRRORED_PREFIXES = ("STATUS_", "FAIL_", "LIGHT_", "DISPATCH_", "GRID_", "WRAP_", "FILTER_", "SHADING_")
 # single constants that have a host copy (so that a rename on one side is noticed)
-MIRRORED_NAMES = ("TILE", "CLUSTER", "BLOCK_W", "BLOCK_H", "NO_CONE", "NO_BOUNDS", "MAX_LIGHTS")
+MIRRORED_NAMES = ("TILE", "CLUSTER", "BLOCK_W", "BLOCK_H", "NO_CONE", "NO_BOUNDS", "MAX_LIGHTS", "MAX_SAMPLES")
 
 _CONST = re.compile(r"^const (\w+)\s*(?::\s*(\w+))?\s*=\s*([^;]+);", re.M)
 _LITERAL = re.compile(r"\b(0[xX][0-9a-fA-F]+|[0-9]+\.?[0-9]*(?:[eE][+-]?[0-9]+)?)[uifh]?\b")

@@ -40,6 +40,8 @@ class FrameConfig:
     have one index for every lane).
     ``transform``: the world-space vertices must be (re)computed; false when their buffers
     still hold this geometry under these node transforms.
+    ``samples``: samples per pixel (samples.PATTERNS); above 1 each sample is rasterized
+    into its own layer of ``vis_samples`` and edge pixels are resolved from them.
     The capacities are those of the growable buffers (records, tile lists, clip list) and
     the triangles per setup chunk.
     """
@@ -58,6 +60,7 @@ class FrameConfig:
     cluster_culling: bool = True
     single_instance: bool = False
     transform: bool = True
+    samples: int = 1
     chunk_triangles: int = MAX_CHUNK
     record_capacity: int = 1 << 12
     list_capacity: int = 1 << 14
@@ -88,6 +91,12 @@ class FrameConfig:
     def shade_blocks(self) -> int:
         """Blocks of BLOCK_W x BLOCK_H pixels in the image (background's threads)."""
         return -(-self.width // BLOCK_W) * -(-self.height // BLOCK_H)
+
+    @property
+    def sample_layer(self) -> int:
+        """Keys (8 bytes each) from one sample's layer of vis_samples to the next: the pixels
+        rounded up so that each layer starts on a 256-byte binding offset."""
+        return -(-self.pixels // 32) * 32
 
     @property
     def shadow_texels(self) -> int:

@@ -9,7 +9,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import layouts
+from . import layouts, samples
 from . import packing as pk
 from .camera import Camera
 from .clusters import cluster_bounds, similarity_scale
@@ -288,9 +288,9 @@ def encode_frame(scene: Scene, camera: Camera, mn: MeshNodes, views: list[Shadow
                              "not Gouraud (which lights the vertices); use shading='phong' or 'pbr' (geometric "
                              "displacement works in every mode)")
 
-    def frame_words(cam: Camera) -> np.ndarray:
+    def frame_words(cam: Camera, sample_shift: tuple[int, int] = (0, 0)) -> np.ndarray:
         return pk.pack_frame(cam, scene.lights, scene.background, small_dim, config.record_capacity,
-                             config.list_capacity, config.num_vertices, config.clip_capacity)
+                             config.list_capacity, config.num_vertices, config.clip_capacity, sample_shift)
 
     arrays = {
         "frame": frame_words(camera),
@@ -299,6 +299,10 @@ def encode_frame(scene: Scene, camera: Camera, mn: MeshNodes, views: list[Shadow
         "materials": pk.pack_materials(list(mn.materials), {id(t): i for i, t in enumerate(textures)}),
         "lights": pk.pack_lights(scene.lights, views),
     }
+    if config.samples > 1:
+        shifts = samples.shifts(config.samples)
+        arrays["sample_frames"] = np.concatenate([frame_words(camera, tuple(s)) for s in shifts])
+        arrays["sample_positions"] = samples.offsets(config.samples).astype(np.float32)
     if views:
         arrays["shadow_frames"] = np.concatenate([frame_words(v.camera) for v in views])
         arrays["shadow_views"] = pk.pack_shadow_views(views, [m.offset for m in config.shadows])

@@ -21,8 +21,11 @@ from .camera import Camera
 
 CONVENTIONS = {
     "color": "uint8 (H, W, 4) sRGB-encoded RGBA, straight alpha, row 0 = top; background alpha "
-             "from Scene.background",
-    "color_linear": "float32 (H, W, 4) linear RGB radiance (unclamped) and alpha",
+             "from Scene.background; with samples=N the box filter of the N samples in linear "
+             "radiance, alpha = covered share + background alpha x the rest",
+    "color_linear": "float32 (H, W, 4) linear RGB radiance (unclamped) and alpha, resolved as color",
+    "coverage": "float32 (H, W) fraction of the pixel's samples that hit geometry (0 or 1 with "
+                "one sample)",
     "depth": "float32 (H, W) camera-space z distance along the viewing axis (positive, scene "
              "units); +inf where nothing was hit",
     "normal": "float32 (H, W, 3) world-space unit shading normal, facing the camera for "
@@ -30,6 +33,8 @@ CONVENTIONS = {
     "triangle_id": "int32 (H, W) index into the hit mesh's faces; -1 background",
     "instance_id": "int32 (H, W) index of the hit node in Scene.nodes; -1 background",
     "pixel_centres": "(x + 0.5, y + 0.5); coverage by the top-left rule after snapping to 1/256 px",
+    "samples": "depth, normal, triangle_id and instance_id are those of the pixel centre whatever "
+               "samples=N; the N samples lie on samples.PATTERNS[N] (pixels from the pixel's corner)",
     "depth_mm.png": "uint16 round(depth / depth_scale), depth_scale (scene units per step) in "
                     "meta.json; 0 = background or a depth that does not fit",
 }
@@ -44,6 +49,7 @@ OUTPUT_BUFFERS = {
     "normal": ("out_normal", np.float32, 3, None),
     "triangle_id": ("out_ids", np.int32, 2, 0),
     "instance_id": ("out_ids", np.int32, 2, 1),
+    "coverage": ("out_coverage", np.float32, 1, None),
 }
 OUTPUTS = tuple(OUTPUT_BUFFERS)
 
@@ -188,6 +194,7 @@ class Frame:
     normal: np.ndarray | None = None
     triangle_id: np.ndarray | None = None
     instance_id: np.ndarray | None = None
+    coverage: np.ndarray | None = None
     timings: dict[str, float] = field(default_factory=dict)  # pass name -> milliseconds
     meta: dict = field(default_factory=dict)
     buffers: dict[str, np.ndarray] = field(default_factory=dict)  # render(read=...): buffer -> typed array
@@ -239,7 +246,7 @@ class Frame:
         """Write every output present: ``color.png``, ``color_linear.npy``, ``depth.npy``
         and ``depth_mm.png`` (uint16 ``round(depth / depth_scale)``, 0 = background; see
         ``depth_steps`` for the default scale), ``normal.npy`` and ``normal.png``
-        ((n + 1) / 2), ``triangle_id.npy``, ``instance_id.npy``, ``camera.json`` and, last,
+        ((n + 1) / 2), ``triangle_id.npy``, ``instance_id.npy``, ``coverage.npy``, ``camera.json`` and, last,
         ``meta.json`` (with the ``depth_scale`` used). ``previews=False`` leaves out the two
         images that only repeat an array (``depth_mm.png``, ``normal.png``; about half the
         time of saving). Each file is written to a temporary
@@ -271,7 +278,7 @@ class Frame:
             files["normal.npy"] = npy(self.normal)
             if previews:
                 files["normal.png"] = png(normal_image(self.normal))
-        for name in ("triangle_id", "instance_id"):
+        for name in ("triangle_id", "instance_id", "coverage"):
             a = getattr(self, name)
             if a is not None:
                 files[f"{name}.npy"] = npy(a)

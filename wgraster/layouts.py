@@ -240,6 +240,7 @@ STRUCTS: dict[str, tuple[str, np.dtype]] = {
 LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3      # Light.kind
 SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG, SHADING_PBR = 0, 1, 2, 3    # Material.shading (scene.SHADING_MODES)
 MAX_LIGHTS = 256       # non-ambient lights of a scene: the uniform array<Light, MAX_LIGHTS>
+MAX_SAMPLES = 16       # samples per pixel at most (samples.PATTERNS)
 TILE = 16              # tile edge in pixels
 CLUSTER = 64           # triangles per cluster (setup's workgroup size)
 NO_CONE = -2.0         # Cluster.cone.w of a cluster without a useful cone (its sphere holds)

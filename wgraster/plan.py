@@ -7,7 +7,10 @@ file top to bottom is reading the pipeline:
     [light_vertices] -> raster -> background (lists the 4 x 2 pixel blocks with geometry,
     writes the background into the others) -> shade (every pixel of the listed blocks: a
     thread per block where its covered pixels show one triangle, other dispatches for those
-    that show two and those that show three or four, else a thread per pixel)
+    that show two and those that show three or four, else a thread per pixel) ->
+    [with several samples per pixel: per sample, raster into its layer of vis_samples;
+    edges (lists the pixels whose samples differ from their centre; the coverage output) ->
+    resolve (the listed pixels' colour from their samples)]
     where raster = per chunk of triangles: [clear bins, cull_clusters (clusters of 64
     triangles that face away or lie outside the view are not listed), setup (+ small-triangle
     raster), clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
@@ -42,6 +45,7 @@ DISPATCH_BYTES = 48
 # shade's four grids and list lengths in the shade_grid buffer (outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
 SHADOW_LABEL = "shadow "    # prefix of the shadow views' pass names in Frame.timings
+SAMPLE_LABEL = "sample "    # prefix of the sample layers' raster passes in Frame.timings
 
 
 class PlanError(ValueError):
@@ -231,6 +235,12 @@ def build_plan(config: FrameConfig) -> list[Step]:
         steps += _raster(Bind("frame"), Bind("vis"), defines, chunks, "", binning, culling, 0)
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in c.outputs)
     out_binds = {b: b if b in c.outputs else "unused" for b in SHADE_OUTPUTS}
+    # what shading reads (shared/shading.wgsl), for shade and resolve
+    shading = {
+        "frame_uniform": "frame", "rays_uniform": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES),
+        "vertex_color": "vertex_color" if c.gouraud else "unused_read", **shadow_binds,
+        **same("faces", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal", "uvs",
+               "textures", "texels", "colors")}
     steps += [
         Clear("shade_grid"),
         dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if c.width % BLOCK_W == 0 else set()), {
@@ -245,10 +255,40 @@ def build_plan(config: FrameConfig) -> list[Step]:
                                   (frozenset({"COHERENT", "FEW"}), "few_blocks", GRID_FEW),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
         steps.append(dispatch("shade", out_defines | lighting | variant | instance, {
-            "frame_uniform": "frame", "rays_uniform": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES),
-            "vertex_color": "vertex_color" if c.gouraud else "unused_read", "blocks": blocks,
-            "lists": "shade_grid", **out_binds, **shadow_binds,
-            **same("vis", "faces", "vert_instance", "instances", "materials", "lights", "world_pos",
-                   "world_normal", "out_color", "uvs", "textures", "texels", "colors")},
+            "blocks": blocks, "lists": "shade_grid", **out_binds, **shading, **same("vis", "out_color")},
             indirect=("shade_grid", 4 * grid)))
+    return steps + _samples(c, phases, binning, culling, shading, lighting | instance)
+
+
+def _samples(c: FrameConfig, phases: list[frozenset[str]], binning: frozenset[str], culling: frozenset[str],
+             shading: dict[str, Bind | str], defines: frozenset[str]) -> list[Step]:
+    """With several samples per pixel: each sample rasterized into its layer of vis_samples
+    (its own frame uniform moves the vertices onto it), edges (the coverage output, and the
+    list of pixels whose samples differ from their centre) and resolve (those pixels'
+    colour from their samples). With one sample only edges, for the coverage output."""
+    coverage = "out_coverage" in c.outputs
+    if c.samples == 1 and not coverage:
+        return []
+    many = c.samples > 1
+    steps: list[Step] = []
+    if many:
+        for s in range(c.samples):
+            frame = Bind("sample_frames", s * FRAME_BYTES, FRAME_BYTES)
+            target = Bind("vis_samples", 8 * s * c.sample_layer, 8 * c.pixels)
+            for phase in phases:
+                steps += _raster(frame, target, phase, c.chunks, SAMPLE_LABEL, binning, culling, 0)
+    count = frozenset({f"SAMPLES={c.samples}"})
+    steps += [
+        Clear("resolve_grid"),
+        dispatch("edges", count | ({"COVERAGE"} if coverage else set()), {
+            "frame": "frame", "vis": "vis", "vis_samples": "vis_samples" if many else "vis",
+            "out_coverage": "out_coverage" if coverage else "unused",
+            "edge_pixels": "edge_pixels" if many else "unused", "dispatch": "resolve_grid"},
+            grid=linear_grid(c.pixels))]
+    if many:
+        linear = "out_linear" in c.outputs
+        steps.append(dispatch("resolve", count | defines | ({"OUT_LINEAR"} if linear else set()), {
+            "lists": "resolve_grid", "out_linear": "out_linear" if linear else "unused", **shading,
+            **same("vis_samples", "out_color", "edge_pixels", "sample_positions")},
+            indirect=("resolve_grid", 0)))
     return steps

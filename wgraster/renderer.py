@@ -42,6 +42,7 @@ from .layouts import (
 from .packing import pack_textures
 from .plan import Step, build_plan
 from .resources import BufferPool
+from .samples import check_samples
 from .scene import Scene
 from .shaders import PipelineCache, ShaderSource
 from .shadows import ShadowView, shadow_views
@@ -308,7 +309,7 @@ class Renderer:
             self._texture_key = key
 
     def _config(self, scene: Scene, mn: MeshNodes, views: list[ShadowView], outputs: tuple[str, ...],
-                camera: Camera, textures: list[Texture]) -> FrameConfig:
+                camera: Camera, textures: list[Texture], samples: int) -> FrameConfig:
         geo = self._geometry
         mats = mn.materials
         return FrameConfig(
@@ -320,15 +321,18 @@ class Renderer:
             | material_defines(mats, geo.colors),
             generated=geo.num_generated, occlusion_culling=self.occlusion_culling,
             cluster_culling=self.cluster_culling, single_instance=len(mn.nodes) == 1,
-            transform=self._world_stale, chunk_triangles=self.chunk_triangles,
+            transform=self._world_stale, samples=samples, chunk_triangles=self.chunk_triangles,
             record_capacity=self.record_capacity, list_capacity=self.list_capacity,
             clip_capacity=self.clip_capacity)
 
     def render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str] = DEFAULT_OUTPUTS,
-               profile: bool = False, *, read: Iterable[str] = (),
+               profile: bool = False, *, samples: int = 1, read: Iterable[str] = (),
                variants: dict[str, str | os.PathLike | None] | None = None) -> Frame:
         """Render ``scene`` through ``camera`` and read back ``outputs`` (any of
-        ``OUTPUTS``, or one name as a string; all but ``color_linear`` by default).
+        ``OUTPUTS``, or one name as a string; all but ``color_linear`` and ``coverage`` by
+        default). ``samples``: samples per pixel (1, 4, 8 or 16; ``samples.PATTERNS``): the
+        colour is the box filter of the samples in linear radiance, each triangle a pixel's
+        samples show shaded once; depth, normal and the ids stay those of the pixel centre.
         ``frame.timings`` holds ms per pass (GPU timestamps where trustworthy, or with
         ``profile=True`` wall clock per pass; custom passes by their names), plus ``total``.
         ``read``: buffers (``resources.BUFFERS`` names or custom passes' buffers) to read
@@ -336,10 +340,10 @@ class Renderer:
         shader replacements for this frame only, over those of ``replace_shader``."""
         with self._lock:
             self._check_open()
-            return self._render(scene, camera, outputs, profile, read, variants)
+            return self._render(scene, camera, outputs, profile, read, variants, samples)
 
     def render_views(self, scene: Scene, cameras: Iterable[Camera],
-                     outputs: str | Iterable[str] = DEFAULT_OUTPUTS) -> Iterator[Frame]:
+                     outputs: str | Iterable[str] = DEFAULT_OUTPUTS, *, samples: int = 1) -> Iterator[Frame]:
         """Render ``scene`` through each of ``cameras`` in turn, yielding one ``Frame`` per
         camera, lazily (each frame's arrays are its own). The cameras are checked before the
         first frame (a ``TypeError`` names the first that is not a ``Camera``). The first frame
@@ -351,11 +355,12 @@ class Renderer:
             if not isinstance(camera, Camera):
                 raise TypeError(f"render_views: cameras[{i}] is a {type(camera).__name__}, not a wgraster.Camera")
         for camera in cameras:
-            yield self.render(scene, camera, outputs)
+            yield self.render(scene, camera, outputs, samples=samples)
 
     def _render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str], profile: bool,
-                read: Iterable[str] = (), variants: dict | None = None) -> Frame:
+                read: Iterable[str] = (), variants: dict | None = None, samples: int = 1) -> Frame:
         t_start = time.perf_counter()
+        samples = check_samples(samples)
         read = list(dict.fromkeys((read,) if isinstance(read, str) else read))
         shaders = dict(self._variants)
         for name, wgsl in (variants or {}).items():
@@ -372,7 +377,7 @@ class Renderer:
         views = shadow_views(scene) if self._geometry.num_triangles else []
         textures = scene_textures(mn)
         while True:
-            config = self._config(scene, mn, views, outputs, camera, textures)
+            config = self._config(scene, mn, views, outputs, camera, textures, samples)
             self.pool.allocate(config)
             for name, data in encode_frame(scene, camera, mn, views, textures, config, self.small_dim).items():
                 self.pool.upload(name, data)
@@ -398,7 +403,7 @@ class Renderer:
         self._image = (camera.height, camera.width)
         frame = Frame.from_buffers(camera, outputs, data, timings, meta={
             "device": self.info.name, "visibility_path": self.info.visibility_path,
-            "width": camera.width, "height": camera.height})
+            "width": camera.width, "height": camera.height, "samples": samples})
         frame.buffers = {b: self.pool.typed(b, data[b], self._image) for b in read}
         return frame
 

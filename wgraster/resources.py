@@ -57,6 +57,10 @@ def _shadows(c: FrameConfig) -> bool:
     return bool(c.shadows)
 
 
+def _many_samples(c: FrameConfig) -> bool:
+    return c.samples > 1
+
+
 def _tiles(c: FrameConfig) -> int:
     return c.max_tiles * 4
 
@@ -91,6 +95,8 @@ BUFFERS: dict[str, BufferSpec] = {
     "texels": BufferSpec(STORAGE),
     "shadow_frames": BufferSpec(UNIFORM, exact=False, when=_shadows, dtype=L.FrameBuffer),
     "shadow_views": BufferSpec(STORAGE, exact=False, when=_shadows, dtype=L.ShadowView),
+    "sample_frames": BufferSpec(UNIFORM, exact=False, when=_many_samples, dtype=L.FrameBuffer),
+    "sample_positions": BufferSpec(STORAGE, exact=False, when=_many_samples, dtype=VEC2F),
     # written by the passes
     "world_pos": BufferSpec(STORAGE, lambda c: c.num_vertices * 16, dtype=L.VEC4F),
     "world_normal": BufferSpec(STORAGE, lambda c: c.num_vertices * 16, dtype=L.VEC4F),
@@ -103,6 +109,13 @@ BUFFERS: dict[str, BufferSpec] = {
     "out_depth": _output(L.F32, "out_depth"),
     "out_normal": _output(VEC3F, "out_normal"),
     "out_ids": _output(L.VEC2I, "out_ids"),
+    "out_coverage": _output(L.F32, "out_coverage"),
+    # several samples per pixel: one layer of keys per sample (config.sample_layer keys apart),
+    # the pixels edges lists for resolve, and resolve's grid and list length
+    "vis_samples": BufferSpec(STORAGE, lambda c: 8 * c.samples * c.sample_layer, when=_many_samples,
+                              dtype=L.VEC2U),
+    "edge_pixels": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_many_samples),
+    "resolve_grid": BufferSpec(INDIRECT, lambda c: 16, exact=False),
     "tile_count": BufferSpec(STORAGE, _tiles),
     "tile_fill": BufferSpec(STORAGE, _tiles),
     "tile_wide": BufferSpec(STORAGE, _tiles),
@@ -139,6 +152,8 @@ BUFFERS: dict[str, BufferSpec] = {
 _CHECKED = {"vis": "a {w}x{h} visibility buffer", "out_color": "the color output at {w}x{h}",
             "out_linear": "the linear output at {w}x{h}", "out_depth": "the depth output at {w}x{h}",
             "out_normal": "the normal output at {w}x{h}", "out_ids": "the ids output at {w}x{h}",
+            "out_coverage": "the coverage output at {w}x{h}",
+            "vis_samples": "{n} samples per pixel at {w}x{h} (8 bytes a sample)",
             "vertex_color": "Gouraud vertex colours", "shadow_maps": "shadow maps"}
 
 
@@ -196,8 +211,8 @@ class BufferPool:
         """Refuse a binding larger than the adapter allows, saying what it was for."""
         if nbytes > self.max_binding:
             raise ValueError(f"{what} need {nbytes / 2**20:.0f} MiB in one buffer binding; this adapter "
-                             f"allows {self.max_binding / 2**20:.0f} MiB (use a smaller image, shadow "
-                             "resolution or fewer textures)")
+                             f"allows {self.max_binding / 2**20:.0f} MiB (use a smaller image, fewer "
+                             "samples per pixel, a lower shadow resolution or fewer textures)")
 
     def ensure(self, name: str, size: int) -> wgpu.GPUBuffer:
         """Buffer ``name`` with at least ``size`` bytes (exactly, rounded to 16, for an exact
@@ -245,7 +260,8 @@ class BufferPool:
         for name, what in _CHECKED.items():
             spec = BUFFERS[name]
             if spec.when is None or spec.when(config):
-                self.check_binding(what.format(w=config.width, h=config.height), spec.size(config))
+                self.check_binding(what.format(w=config.width, h=config.height, n=config.samples),
+                                   spec.size(config))
         for name, spec in BUFFERS.items():
             if spec.usage in (STAGING, TIMESTAMPS):
                 continue

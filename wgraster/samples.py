@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .layouts import MAX_SAMPLES
+
 CENTRE = 128                      # the pixel centre, in 1/256 px
 SAMPLE_COUNTS = (1, 4, 8, 16)
-MAX_SAMPLES = max(SAMPLE_COUNTS)
 
 _VULKAN_4 = [(6, 2), (14, 6), (2, 10), (10, 14)]                      # in 1/16 px
 _VULKAN_8 = [(9, 5), (7, 11), (13, 9), (5, 3), (3, 13), (1, 7), (11, 15), (15, 1)]
@@ -29,6 +30,9 @@ PATTERNS: dict[int, tuple[tuple[int, int], ...]] = {
     8: tuple((16 * x, 16 * y) for x, y in _VULKAN_8),
     16: tuple((64 * i + 32, 64 * j + 32) for j in range(4) for i in range(4)),
 }
+
+
+assert max(PATTERNS) == MAX_SAMPLES and all(len(p) == n for n, p in PATTERNS.items())
 
 
 def check_samples(samples: object) -> int:

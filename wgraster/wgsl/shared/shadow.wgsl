@@ -104,17 +104,42 @@ fn shadow_visibility(li: u32, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
     if (lights[li].kind == LIGHT_AREA) {
         return soft_shadow(li, v, st, ndc.z, cq.w);
     }
-    let sx = i32(floor(st.x));
-    let sy = i32(floor(st.y));
     let kernel = i32(max(lights[li].shadow.z, 1u));
-    let half = (kernel - 1) / 2;
     let key = depth_key(max(ndc.z, 0.0));
+    if (kernel == 1) {
+        // hard shadows: the one texel the point falls in
+        // (stored is ~depth, 0 = nothing: lit when our ~depth is at least the stored one)
+        return select(0.0, 1.0, key >= stored_key(v, i32(floor(st.x)), i32(floor(st.y))));
+    }
+    return tent_pcf(v, st, key, kernel);
+}
+
+// Bilinearly weighted PCF: the average of the k x k comparisons of a box of k texels
+// centred on the lookup point st, each comparison bilinearly interpolated between the four
+// texel centres around its position (what k x k hardware comparisons with linear filtering
+// give). Every texel centre of the (k + 1) x (k + 1) around st enters with the weight
+// (k^2 in all) w_x w_y, w = 1 - f, 1, ..., 1, f along each axis, f the sub-texel position of
+// st - k/2: a box of k texels convolved with a tent of one texel either side, so the shadow
+// term is a continuous function of st (no per-texel staircase at the edges). The lit and
+// shadowed weights are summed apart, so fully lit is exactly 1 and fully shadowed exactly 0.
+fn tent_pcf(v: ShadowView, st: vec2f, key: u32, kernel: i32) -> f32 {
+    let p0 = st - 0.5 * f32(kernel);
+    let base = floor(p0);
+    let f = p0 - base;
+    let bx = i32(base.x);
+    let by = i32(base.y);
     var lit = 0.0;
-    for (var dy = -half; dy <= kernel - 1 - half; dy++) {
-        for (var dx = -half; dx <= kernel - 1 - half; dx++) {
-            // stored is ~depth (0 = nothing): lit when our ~depth is at least the stored one
-            lit += select(0.0, 1.0, key >= stored_key(v, sx + dx, sy + dy));
+    var dark = 0.0;
+    for (var j = 0; j <= kernel; j++) {
+        let wy = select(select(1.0, f.y, j == kernel), 1.0 - f.y, j == 0);
+        for (var i = 0; i <= kernel; i++) {
+            let w = wy * select(select(1.0, f.x, i == kernel), 1.0 - f.x, i == 0);
+            if (key >= stored_key(v, bx + i, by + j)) {
+                lit += w;
+            } else {
+                dark += w;
+            }
         }
     }
-    return lit / f32(kernel * kernel);
+    return select(lit / f32(kernel * kernel), 1.0, dark == 0.0);
 }

@@ -203,4 +203,5 @@ const FAIL_RECORDS: u32 = 1u;
 const FAIL_LIST: u32 = 2u;
 const FAIL_CLIP: u32 = 4u;
 
+const MAX_SAMPLES: u32 = 16u;       // samples per pixel at most (wgraster/samples.py)
 const TILE: u32 = 16u;               // tile edge in pixels (raster_tile: one thread per column)
