@@ -62,9 +62,11 @@ def _clip_polygon(tri: np.ndarray, gx: float, gy: float) -> list[np.ndarray]:
     return [np.stack([poly[0], poly[j - 1], poly[j]]) for j in range(2, len(poly))]
 
 
-def prepare(clip: np.ndarray, width: int, height: int, cull_back: np.ndarray | None = None):
-    """Frustum reject, clip, snap, cull. Returns (v (K,3,2) int64 wound area > 0, z (K,3)
-    float32, area (K,) int64, id (K,))."""
+def prepare(clip: np.ndarray, width: int, height: int, cull_back: np.ndarray | None = None,
+            shift: tuple[int, int] = (0, 0)):
+    """Frustum reject, clip, snap (then subtract ``shift``, in 1/256 px: the raster view of an
+    anti-aliasing sample), cull. Returns (v (K,3,2) int64 wound area > 0, z (K,3) float32,
+    area (K,) int64, id (K,))."""
     clip = np.asarray(clip, dtype=F)
     n = len(clip)
     cull = np.zeros(n, bool) if cull_back is None else np.asarray(cull_back, bool)
@@ -81,7 +83,7 @@ def prepare(clip: np.ndarray, width: int, height: int, cull_back: np.ndarray | N
             ids.append(np.full(len(pieces), t))
     tri = np.concatenate(tris) if tris else np.zeros((0, 3, 4), F)
     tid = np.concatenate(ids)
-    v = snap(tri[..., :2] / tri[..., 3:4], width, height)
+    v = snap(tri[..., :2] / tri[..., 3:4], width, height) - np.asarray(shift, np.int64)
     zz = (tri[..., 2] / tri[..., 3]).astype(F)
     area = edge(v[:, 0], v[:, 1], v[:, 2, 0], v[:, 2, 1])
     ok = (area != 0) & ~((area > 0) & cull[tid])
@@ -110,9 +112,10 @@ def _fragments(v, z, area, tid, px, py, valid):
 
 
 def rasterize(clip: np.ndarray, width: int, height: int,
-              cull_back: np.ndarray | None = None) -> Coverage:
-    """Reference visibility of triangles given as (T, 3, 4) clip-space vertices."""
-    v, z, area, tid = prepare(clip, width, height, cull_back)
+              cull_back: np.ndarray | None = None, shift: tuple[int, int] = (0, 0)) -> Coverage:
+    """Reference visibility of triangles given as (T, 3, 4) clip-space vertices, at the pixel
+    centres or, with ``shift`` (samples.shifts), at one anti-aliasing sample of each pixel."""
+    v, z, area, tid = prepare(clip, width, height, cull_back, shift)
     lo, hi = v.min(1), v.max(1)
     pmin = np.maximum((lo + 127) >> 8, 0)
     pmax = np.minimum((hi - 128) >> 8, np.array([width - 1, height - 1]))

@@ -272,6 +272,7 @@ def _samples(c: FrameConfig, phases: list[frozenset[str]], binning: frozenset[st
     many = c.samples > 1
     steps: list[Step] = []
     if many:
+        steps.append(Clear("vis_samples"))
         for s in range(c.samples):
             frame = Bind("sample_frames", s * FRAME_BYTES, FRAME_BYTES)
             target = Bind("vis_samples", 8 * s * c.sample_layer, 8 * c.pixels)
