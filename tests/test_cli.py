@@ -318,6 +318,7 @@ BAD_FLAGS = [
     (["--outputs", "albedo"], "--outputs"), (["--outputs", "color,,depth"], "--outputs"),
     (["--background", "2,0,0,1"], "--background"), (["--background", "0,0,0"], "--background"),
     (["--light", "dir:0,0,0"], "--light"), (["--light", "ambient:nan"], "--light"), (["--light", "laser"], "--light"),
+    (["--samples", "3"], "--samples"), (["--samples", "x"], "--samples"),
     (["--nonsense"], "--nonsense"),
 ]
 
@@ -354,6 +355,18 @@ def test_outputs_take_the_python_names_too(tmp_path):
     assert files("triangle_id") == sorted([*meta, "triangle_id.npy"])
     assert files("instance_id,color_linear") == sorted([*meta, "instance_id.npy", "color_linear.npy"])
     assert files("ids,linear") == sorted([*meta, "triangle_id.npy", "instance_id.npy", "color_linear.npy"])
+
+
+def test_samples_anti_alias_the_render_and_coverage_is_saved(tmp_path):
+    box = tmp_path / "box.obj"
+    trimesh.creation.box().export(box)
+    args = ("--size", "64x48", "--background", "0,0,0,0", "--outputs", "coverage")
+    hard = _render(tmp_path, "hard", str(box), *args)
+    soft = _render(tmp_path, "soft", str(box), *args, "--samples", "4")
+    assert set(np.unique(hard[..., 3])) == {0, 255}
+    assert {64, 128, 191} <= set(np.unique(soft[..., 3]))        # partly covered edge pixels
+    coverage = np.load(tmp_path / "soft_outputs" / "coverage.npy")
+    np.testing.assert_array_equal(soft[..., 3], np.round(255 * coverage))
 
 
 def test_mesh_render_is_opaque_by_default(tmp_path):

@@ -22,6 +22,7 @@ from .camera import Camera, check_size, perspective_matrix
 from .device import INSTALL_HINT, NoAdapterError
 from .frame import OUTPUTS, image_format
 from .kernels import Pass, shader_variants
+from .samples import SAMPLE_COUNTS, check_samples
 from .scene import (
     SHADING_MODES,
     AmbientLight,
@@ -230,7 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"segments per edge for --displace (default {_default('tessellation')})")
     r.add_argument("--outputs", type=_outputs, default=("color",),
                    help="comma list of color, depth, normal, triangle_id and instance_id (or ids for both), "
-                        "color_linear (or linear); extras go to OUTPUT_outputs/")
+                        "color_linear (or linear), coverage; extras go to OUTPUT_outputs/")
+    r.add_argument("--samples", type=_checked(int, check_samples), default=1,
+                   help=f"anti-aliasing samples per pixel, one of {SAMPLE_COUNTS} (default 1)")
     r.add_argument("--background", type=_checked(_vector(4, "background"), lambda v: Scene(background=v)),
                    default=None, help="sRGB r,g,b,a in [0, 1] (default: the demo's dark blue, opaque)")
     r.add_argument("--device", help="cpu, gpu, or part of the adapter name (default: $WGRASTER_DEVICE)")
@@ -439,9 +442,9 @@ def cmd_render(args) -> int:
         for name, path in args.replace:
             r.replace_shader(name, path)
         if args.profile:    # a first frame compiles the pipelines and uploads the scene
-            r.render(scene, cam, outputs=args.outputs)
+            r.render(scene, cam, outputs=args.outputs, samples=args.samples)
             r.invalidate()  # the profiled frame does all of a first frame's passes
-        frame = r.render(scene, cam, outputs=args.outputs, profile=args.profile)
+        frame = r.render(scene, cam, outputs=args.outputs, profile=args.profile, samples=args.samples)
     frame.save(args.output)
     print(f"wrote {args.output} ({cam.width}x{cam.height}, {frame.meta['device']})")
     if folder is not None:
