@@ -19,18 +19,19 @@ from wgraster import samples as S
 W, H = 96, 64
 
 
-def sample_keys(frame: wr.Frame, n: int) -> np.ndarray:
-    """(n, H, W, 2) uint32: the frame's vis_samples layers (render(read=["vis_samples"]))."""
-    keys = frame.buffers["vis_samples"]
+def layer_ids(frame: wr.Frame, n: int) -> np.ndarray:
+    """(n + 1, H, W) int64: the triangle that each layer of the frame's visibility buffer
+    (render(read=["vis"])) shows, -1 background: the pixel centres, then each sample."""
+    keys = frame.buffers["vis"]
     h, w = frame.camera.height, frame.camera.width
-    layer = len(keys) // n
-    return np.stack([keys[s * layer: s * layer + h * w].reshape(h, w, 2) for s in range(n)])
+    layer = len(keys) // (n + 1)
+    keys = np.stack([keys[s * layer: s * layer + h * w].reshape(h, w, 2) for s in range(n + 1)])
+    return np.where(keys[..., 1] != 0, (~keys[..., 0]).astype(np.int64), -1)
 
 
 def sample_ids(frame: wr.Frame, n: int) -> np.ndarray:
     """(n, H, W) int64: the triangle each sample shows, -1 background."""
-    keys = sample_keys(frame, n)
-    return np.where(keys[..., 1] != 0, (~keys[..., 0]).astype(np.int64), -1)
+    return layer_ids(frame, n)[1:]
 
 
 def emissive_scene(tris: np.ndarray, colours: np.ndarray, background=(0.0, 0.0, 0.0, 0.0)) -> wr.Scene:
@@ -62,7 +63,7 @@ def test_every_sample_layer_is_the_reference_raster_at_that_sample(renderer, n):
     rng = np.random.default_rng(n)
     tris = np.concatenate([random_tris(rng, 300, -10, 110, W, H), random_tris(rng, 30, -60, 160, W, H),
                            random_tris(rng, 60, -5, 100, W, H, quantum=1 / 16)])   # edges through samples
-    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), "triangle_id", samples=n, read=["vis_samples"])
+    frame = renderer.render(soup_scene(tris), ndc_camera(W, H), "triangle_id", samples=n, read=["vis"])
     got = sample_ids(frame, n)
     for s, shift in enumerate(S.shifts(n)):
         ref = rasterize(clip_of(tris), W, H, shift=tuple(shift)).ids
@@ -112,7 +113,7 @@ def test_colour_is_the_box_filter_of_the_samples_in_linear_radiance(renderer, n)
     bg = np.array([0.5, 0.5, 0.5, 1.0])
     scene = emissive_scene(tris, colours, tuple(bg))
     frame = renderer.render(scene, ndc_camera(W, H), ("color", "color_linear", "triangle_id"), samples=n,
-                            read=["vis_samples"])
+                            read=["vis"])
     ids = sample_ids(frame, n)
     stored = np.round(bg[:3] * 255) / 255                # the background is stored as sRGB bytes
     bg_linear = ((stored + 0.055) / 1.055) ** 2.4
@@ -160,12 +161,11 @@ def test_aovs_are_the_pixel_centres_and_interior_pixels_unchanged(renderer, n):
     scene, cam = lit_scene()
     outputs = ("color", "depth", "normal", "triangle_id", "instance_id")
     one = renderer.render(scene, cam, outputs)
-    many = renderer.render(scene, cam, outputs, samples=n, read=["vis", "vis_samples"])
+    many = renderer.render(scene, cam, outputs, samples=n, read=["vis"])
     for name in outputs[1:]:
         np.testing.assert_array_equal(getattr(many, name), getattr(one, name), err_msg=name)
     ids = sample_ids(many, n)
-    centre = many.buffers["vis"]
-    centre = np.where(centre[..., 1] != 0, (~centre[..., 0]).astype(np.int64), -1)
+    centre = layer_ids(many, n)[0]
     interior = (ids == centre).all(0)
     np.testing.assert_array_equal(many.color[interior], one.color[interior])
     assert (~interior).sum() > 100

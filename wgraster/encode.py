@@ -288,20 +288,18 @@ def encode_frame(scene: Scene, camera: Camera, mn: MeshNodes, views: list[Shadow
                              "not Gouraud (which lights the vertices); use shading='phong' or 'pbr' (geometric "
                              "displacement works in every mode)")
 
-    def frame_words(cam: Camera, sample_shift: tuple[int, int] = (0, 0)) -> np.ndarray:
+    def frame_words(cam: Camera, per_pixel: int = 1) -> np.ndarray:
         return pk.pack_frame(cam, scene.lights, scene.background, small_dim, config.record_capacity,
-                             config.list_capacity, config.num_vertices, config.clip_capacity, sample_shift)
+                             config.list_capacity, config.num_vertices, config.clip_capacity, per_pixel)
 
     arrays = {
-        "frame": frame_words(camera),
+        "frame": frame_words(camera, config.samples),
         "view_planes": np.concatenate([pk.pack_view_planes(c) for c in [camera] + [v.camera for v in views]]),
         "chunk": pk.pack_chunks(config.chunks),
         "materials": pk.pack_materials(list(mn.materials), {id(t): i for i, t in enumerate(textures)}),
         "lights": pk.pack_lights(scene.lights, views),
     }
     if config.samples > 1:
-        shifts = samples.shifts(config.samples)
-        arrays["sample_frames"] = np.concatenate([frame_words(camera, tuple(s)) for s in shifts])
         arrays["sample_positions"] = samples.offsets(config.samples).astype(np.float32)
     if views:
         arrays["shadow_frames"] = np.concatenate([frame_words(v.camera) for v in views])

@@ -28,7 +28,7 @@ import wgpu
 from .config import MAX_GROUPS, FrameConfig
 from .frame import Frame
 from .layouts import CHUNK_STRIDE, FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES
-from .plan import SAMPLE_LABEL, SHADOW_LABEL, Bind, Clear, Dispatch, PlanError, Step
+from .plan import SHADOW_LABEL, Bind, Clear, Dispatch, PlanError, Step
 from .resources import BUFFERS, STAGING, STORAGE, TIMESTAMPS, UNIFORM, BufferPool, BufferSpec
 from .shaders import (
     SHADER_DIR,
@@ -41,13 +41,11 @@ from .shaders import (
 )
 
 GRIDS = ("pixels", "tiles", "triangles", "vertices")       # also the counts of a Buffer
-# The built-in passes in plan order (shadow views' raster passes prefixed SHADOW_LABEL, the sample
-# layers' SAMPLE_LABEL):
+# The built-in passes in plan order (shadow views' raster passes prefixed SHADOW_LABEL):
 # where a pass anchored to one that a frame leaves out goes.
 RASTER_PASSES = ("cull_clusters", "setup", "clip", "bin_count", "bin_scan", "bin_scatter", "raster_tile")
 PASS_ORDER = ("tessellate", "transform", *(SHADOW_LABEL + p for p in RASTER_PASSES), "light_vertices",
-              *RASTER_PASSES, "background", "shade", *(SAMPLE_LABEL + p for p in RASTER_PASSES), "edges",
-              "resolve")
+              *RASTER_PASSES, "background", "shade", "edges", "resolve")
 # Variables bound to part of a buffer without naming it.
 ALIASES = {"rays": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)}
 # Why a buffer of BUFFERS can be missing from a frame.
@@ -58,8 +56,7 @@ _ABSENT = {"out_linear": "request the color_linear output", "out_depth": "reques
            "shadow_frames": "only frames with shadowed lights have it",
            "shadow_views": "only frames with shadowed lights have it",
            "out_coverage": "request the coverage output",
-           **dict.fromkeys(("vis_samples", "edge_pixels", "sample_frames", "sample_positions"),
-                           "only frames with samples > 1 have it")}
+           **dict.fromkeys(("edge_pixels", "sample_positions"), "only frames with samples > 1 have it")}
 CUSTOM_USAGE = STORAGE | UNIFORM        # a pass's own buffer may be bound as either
 
 

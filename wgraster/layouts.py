@@ -65,7 +65,7 @@ Frame = struct(
     ("num_tiles", U32, 228),
     ("num_vertices", U32, 232),
     ("clip_capacity", U32, 236),
-    ("sample_shift", VEC2I, 240),
+    ("sample_span", VEC4I, 240),
 )
 
 ClipEntry = struct(

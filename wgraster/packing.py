@@ -35,6 +35,7 @@ from .layouts import (
     VIEW_RAYS_BYTES,
     columns,
 )
+from .samples import span as sample_span
 from .scene import (
     SHADING_MODES,
     AmbientLight,
@@ -86,9 +87,9 @@ def pack_rgba8(rgba) -> int:
 
 def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
                record_capacity: int, list_capacity: int, num_vertices: int, clip_capacity: int = 0,
-               sample_shift: tuple[int, int] = (0, 0)) -> np.ndarray:
+               samples: int = 1) -> np.ndarray:
     """struct Frame, and struct ViewRays at FRAME_RAYS_OFFSET, as FRAME_BYTES / 4 uint32 words.
-    ``sample_shift``: the raster view of one anti-aliasing sample (samples.shifts)."""
+    ``samples``: samples per pixel rasterized in this view (samples.span)."""
     buf = np.zeros(1, layouts.FrameBuffer)
     f, rays = buf["frame"], buf["rays"]
     f["view_proj"] = columns(camera.projection_matrix @ camera.view_matrix)
@@ -114,7 +115,7 @@ def pack_frame(camera: Camera, lights: list[Light], background, small_dim: int,
     f["num_tiles"] = tiles_x * tiles_y
     f["num_vertices"] = num_vertices
     f["clip_capacity"] = clip_capacity
-    f["sample_shift"] = sample_shift
+    f["sample_span"] = sample_span(samples)
     if not all(np.all(np.isfinite(f[k])) for k in ("view_proj", "view", "eye", "forward", "ambient", "guard")):
         raise ValueError("camera or ambient light values must be finite")
     for name, v in zip(layouts.ViewRays.names, view_rays(camera), strict=True):

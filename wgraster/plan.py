@@ -8,9 +8,10 @@ file top to bottom is reading the pipeline:
     writes the background into the others) -> shade (every pixel of the listed blocks: a
     thread per block where its covered pixels show one triangle, other dispatches for those
     that show two and those that show three or four, else a thread per pixel) ->
-    [with several samples per pixel: per sample, raster into its layer of vis_samples;
-    edges (lists the pixels whose samples differ from their centre; the coverage output) ->
-    resolve (the listed pixels' colour from their samples)]
+    [edges (the coverage output; with several samples per pixel, lists the pixels whose
+    samples differ from their centre) -> resolve (the listed pixels' colour from their
+    samples)]; with several samples per pixel, raster fills a layer of the visibility
+    buffer per sample after the pixel centres' (SAMPLES)
     where raster = per chunk of triangles: [clear bins, cull_clusters (clusters of 64
     triangles that face away or lie outside the view are not listed), setup (+ small-triangle
     raster), clip (the triangles setup put on the clip list), bin_count (tile counts and occluders
@@ -45,7 +46,6 @@ DISPATCH_BYTES = 48
 # shade's four grids and list lengths in the shade_grid buffer (outputs.wgsl)
 GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
 SHADOW_LABEL = "shadow "    # prefix of the shadow views' pass names in Frame.timings
-SAMPLE_LABEL = "sample "    # prefix of the sample layers' raster passes in Frame.timings
 
 
 class PlanError(ValueError):
@@ -141,9 +141,10 @@ SHADE_OUTPUTS = {"out_linear": "OUT_LINEAR", "out_depth": "OUT_DEPTH", "out_norm
 def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
             label: str, binning: frozenset[str], culling: frozenset[str], view: int) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
-    visibility target. Setup sizes the clip grid as it fills the clip list, setup and clip
-    size the bin_count grid as they add records, bin_scan sizes bin_scatter's and
-    raster_tile's."""
+    visibility target (with SAMPLES=N in ``defines``, its N + 1 layers). Setup sizes the clip
+    grid as it fills the clip list, setup and clip size the bin_count grid as they add
+    records, bin_scan sizes bin_scatter's and raster_tile's."""
+    layers = {"sample_positions": "sample_positions"} if any(d.startswith("SAMPLES=") for d in defines) else {}
     steps: list[Step] = []
     for i, (start, count) in enumerate(chunks):
         chunk = Bind("chunk", i * CHUNK_STRIDE, 16)
@@ -164,14 +165,14 @@ def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[
             Clear("tile_occluder"),
             Clear("tile_wide"),
             dispatch("setup", defines, {
-                "frame_uniform": frame, "chunk": chunk, "vis": vis,
+                "frame_uniform": frame, "chunk": chunk, "vis": vis, **layers,
                 **same("faces", "vert_instance", "instances", "materials", "world_pos", "records", "status",
                        "clip_list", "dispatch", "cluster_list")},
                 indirect=("cluster_grid", 0), label=label + "setup"),
             # the clip pass grows bin_count's grid in `dispatch`, so it reads its own from a copy
             Copy("dispatch", 4 * DISPATCH_CLIP, "clip_grid", 0, 12),
             dispatch("clip", defines, {
-                "frame": frame, "vis": vis,
+                "frame": frame, "vis": vis, **layers,
                 **same("faces", "vert_instance", "instances", "materials", "records", "status", "clip_list",
                        "dispatch")},
                 indirect=("clip_grid", 0), label=label + "clip"),
@@ -186,7 +187,7 @@ def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[
                                        "tile_occluder", "tile_count", "tile_wide")},
                 indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER), label=label + "bin_scatter"),
             dispatch("raster_tile", defines, {
-                "frame": frame, "vis": vis,
+                "frame": frame, "vis": vis, **layers,
                 **same("records", "tile_offset", "tile_count", "tile_fill", "tile_wide", "tile_queue",
                        "tile_list", "status")},
                 indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=label + "raster_tile"),
@@ -231,8 +232,10 @@ def build_plan(config: FrameConfig) -> list[Step]:
                    "vertex_color", "textures", "texels", "colors"), **shadow_binds},
             grid=linear_grid(c.num_vertices)))
     phases = [frozenset({"VIS64"})] if c.vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
+    layers = frozenset({f"SAMPLES={c.samples}"} if c.samples > 1 else ())
     for defines in phases:
-        steps += _raster(Bind("frame"), Bind("vis"), defines, chunks, "", binning, culling, 0)
+        steps += _raster(Bind("frame"), Bind("vis"), defines | layers, chunks, "", binning, culling, 0)
+    centre = Bind("vis", 0, 8 * c.pixels)     # layer 0: the pixel centres
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in c.outputs)
     out_binds = {b: b if b in c.outputs else "unused" for b in SHADE_OUTPUTS}
     # what shading reads (shared/shading.wgsl), for shade and resolve
@@ -244,8 +247,8 @@ def build_plan(config: FrameConfig) -> list[Step]:
     steps += [
         Clear("shade_grid"),
         dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if c.width % BLOCK_W == 0 else set()), {
-            "dispatch": "shade_grid", **out_binds,
-            **same("frame", "vis", "pixel_blocks", "out_color", "coherent_blocks", "few_blocks")},
+            "dispatch": "shade_grid", "vis": centre, **out_binds,
+            **same("frame", "pixel_blocks", "out_color", "coherent_blocks", "few_blocks")},
             grid=linear_grid(c.shade_blocks)),
     ]
     # coherent, pair and few blocks one thread per block (COHERENT, PAIRS, FEW), the others
@@ -255,41 +258,32 @@ def build_plan(config: FrameConfig) -> list[Step]:
                                   (frozenset({"COHERENT", "FEW"}), "few_blocks", GRID_FEW),
                                   (frozenset(), "pixel_blocks", GRID_PIXELS)):
         steps.append(dispatch("shade", out_defines | lighting | variant | instance, {
-            "blocks": blocks, "lists": "shade_grid", **out_binds, **shading, **same("vis", "out_color")},
+            "blocks": blocks, "lists": "shade_grid", "vis": centre, **out_binds, **shading, **same("out_color")},
             indirect=("shade_grid", 4 * grid)))
-    return steps + _samples(c, phases, binning, culling, shading, lighting | instance)
+    return steps + _resolve(c, centre, shading, lighting | instance)
 
 
-def _samples(c: FrameConfig, phases: list[frozenset[str]], binning: frozenset[str], culling: frozenset[str],
-             shading: dict[str, Bind | str], defines: frozenset[str]) -> list[Step]:
-    """With several samples per pixel: each sample rasterized into its layer of vis_samples
-    (its own frame uniform moves the vertices onto it), edges (the coverage output, and the
-    list of pixels whose samples differ from their centre) and resolve (those pixels'
-    colour from their samples). With one sample only edges, for the coverage output."""
+def _resolve(c: FrameConfig, centre: Bind, shading: dict[str, Bind | str], defines: frozenset[str]) -> list[Step]:
+    """After shade: edges (the coverage output; with several samples per pixel the list of
+    pixels whose samples differ from their centre) and resolve (those pixels' colour from
+    their samples, the visibility buffer's layers after the first)."""
     coverage = "out_coverage" in c.outputs
     if c.samples == 1 and not coverage:
         return []
     many = c.samples > 1
-    steps: list[Step] = []
-    if many:
-        steps.append(Clear("vis_samples"))
-        for s in range(c.samples):
-            frame = Bind("sample_frames", s * FRAME_BYTES, FRAME_BYTES)
-            target = Bind("vis_samples", 8 * s * c.sample_layer, 8 * c.pixels)
-            for phase in phases:
-                steps += _raster(frame, target, phase, c.chunks, SAMPLE_LABEL, binning, culling, 0)
+    layers = Bind("vis", 8 * c.sample_layer, 8 * c.sample_layer * c.samples) if many else centre
     count = frozenset({f"SAMPLES={c.samples}"})
-    steps += [
+    steps: list[Step] = [
         Clear("resolve_grid"),
         dispatch("edges", count | ({"COVERAGE"} if coverage else set()), {
-            "frame": "frame", "vis": "vis", "vis_samples": "vis_samples" if many else "vis",
+            "frame": "frame", "vis": centre, "vis_samples": layers,
             "out_coverage": "out_coverage" if coverage else "unused",
             "edge_pixels": "edge_pixels" if many else "unused", "dispatch": "resolve_grid"},
             grid=linear_grid(c.pixels))]
     if many:
         linear = "out_linear" in c.outputs
         steps.append(dispatch("resolve", count | defines | ({"OUT_LINEAR"} if linear else set()), {
-            "lists": "resolve_grid", "out_linear": "out_linear" if linear else "unused", **shading,
-            **same("vis_samples", "out_color", "edge_pixels", "sample_positions")},
+            "lists": "resolve_grid", "out_linear": "out_linear" if linear else "unused", "vis_samples": layers,
+            **shading, **same("out_color", "edge_pixels", "sample_positions")},
             indirect=("resolve_grid", 0)))
     return steps

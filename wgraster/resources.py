@@ -95,7 +95,6 @@ BUFFERS: dict[str, BufferSpec] = {
     "texels": BufferSpec(STORAGE),
     "shadow_frames": BufferSpec(UNIFORM, exact=False, when=_shadows, dtype=L.FrameBuffer),
     "shadow_views": BufferSpec(STORAGE, exact=False, when=_shadows, dtype=L.ShadowView),
-    "sample_frames": BufferSpec(UNIFORM, exact=False, when=_many_samples, dtype=L.FrameBuffer),
     "sample_positions": BufferSpec(STORAGE, exact=False, when=_many_samples, dtype=VEC2F),
     # written by the passes
     "world_pos": BufferSpec(STORAGE, lambda c: c.num_vertices * 16, dtype=L.VEC4F),
@@ -103,17 +102,17 @@ BUFFERS: dict[str, BufferSpec] = {
     "vertex_color": BufferSpec(STORAGE, lambda c: c.num_vertices * 32, when=lambda c: c.gouraud,
                                dtype=np.dtype((L.VEC4F, (2,)))),
     "shadow_maps": BufferSpec(STORAGE, lambda c: 4 * c.shadow_texels, when=_shadows),
-    "vis": BufferSpec(STORAGE, lambda c: c.pixels * 8, dtype=L.VEC2U, per_pixel=True),
+    # one key per pixel; with several samples per pixel, a layer for the centres and one for each
+    # sample, config.sample_layer keys apart
+    "vis": BufferSpec(STORAGE, lambda c: 8 * (c.pixels if c.samples == 1 else c.sample_layer * (c.samples + 1)),
+                      dtype=L.VEC2U, per_pixel=True),
     "out_color": _output(RGBA8, "out_color"),
     "out_linear": _output(L.VEC4F, "out_linear"),
     "out_depth": _output(L.F32, "out_depth"),
     "out_normal": _output(VEC3F, "out_normal"),
     "out_ids": _output(L.VEC2I, "out_ids"),
     "out_coverage": _output(L.F32, "out_coverage"),
-    # several samples per pixel: one layer of keys per sample (config.sample_layer keys apart),
-    # the pixels edges lists for resolve, and resolve's grid and list length
-    "vis_samples": BufferSpec(STORAGE, lambda c: 8 * c.samples * c.sample_layer, when=_many_samples,
-                              dtype=L.VEC2U),
+    # several samples per pixel: the pixels edges lists for resolve, and resolve's grid and list length
     "edge_pixels": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_many_samples),
     "resolve_grid": BufferSpec(INDIRECT, lambda c: 16, exact=False),
     "tile_count": BufferSpec(STORAGE, _tiles),
@@ -153,8 +152,9 @@ _CHECKED = {"vis": "a {w}x{h} visibility buffer", "out_color": "the color output
             "out_linear": "the linear output at {w}x{h}", "out_depth": "the depth output at {w}x{h}",
             "out_normal": "the normal output at {w}x{h}", "out_ids": "the ids output at {w}x{h}",
             "out_coverage": "the coverage output at {w}x{h}",
-            "vis_samples": "{n} samples per pixel at {w}x{h} (8 bytes a sample)",
             "vertex_color": "Gouraud vertex colours", "shadow_maps": "shadow maps"}
+
+_LAYERS = "{n} samples per pixel at {w}x{h} (visibility layers of 8 bytes a pixel for the centres and each sample)"
 
 
 class BufferPool:
@@ -260,6 +260,8 @@ class BufferPool:
         for name, what in _CHECKED.items():
             spec = BUFFERS[name]
             if spec.when is None or spec.when(config):
+                if name == "vis" and config.samples > 1:
+                    what = _LAYERS
                 self.check_binding(what.format(w=config.width, h=config.height, n=config.samples),
                                    spec.size(config))
         for name, spec in BUFFERS.items():

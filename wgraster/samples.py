@@ -4,8 +4,8 @@ samples, the resolve pass's constants) and by the tests.
 
 Positions are in 1/256 pixel units from the pixel's top-left corner (y down), so that each
 is a whole number of the rasterizer's subpixel steps: sample ``s`` of a frame is rasterized
-exactly as the pixel centres of the frame whose vertices are moved by
-``CENTRE - position`` (``shift``), with the same fill rule. 4 and 8 samples are Vulkan's
+exactly as the pixel centres of the frame whose snapped vertices are moved by
+``CENTRE - position``, with the same fill rule (the raster passes' ``layer_shift``). 4 and 8 samples are Vulkan's
 standard positions; 16 is the 4 x 4 grid of cell centres, which of the patterns measured
 gives the smallest mean error of coverage against the exact covered area on random
 triangles (0.023, against 0.033 for Vulkan's 16 positions and 0.036 to 0.057 for sheared
@@ -48,6 +48,14 @@ def offsets(samples: int) -> np.ndarray:
 
 
 def shifts(samples: int) -> np.ndarray:
-    """(samples, 2) int32: per sample, the 1/256 px amount its raster view moves the snapped
-    vertices by (subtracted), so that its pixel centres fall on the sample positions."""
+    """(samples, 2) int32: per sample, the 1/256 px that its raster layer moves the snapped
+    vertices by (subtracted), so that the pixel centres fall on the sample positions."""
     return np.asarray(PATTERNS[check_samples(samples)], dtype=np.int32) - CENTRE
+
+
+def span(samples: int) -> tuple[int, int, int, int]:
+    """The smallest and largest x and y of the pixel centre and the pattern's positions, in
+    1/256 px (Frame.sample_span: which pixels a triangle's bounding box can reach)."""
+    p = np.asarray(PATTERNS[check_samples(samples)] + ((CENTRE, CENTRE),))
+    lo, hi = p.min(0), p.max(0)
+    return int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])

@@ -123,31 +123,26 @@ fn in_column(t: RasterTri, x: i32) -> bool {
     return x >= t.bbox.x && x <= t.bbox.z;
 }
 
-// The visibility writes of the strip whose top pixel is (x, y).
-fn write_strip(x: i32, y: i32, best: array<vec2u, 4>) {
+// The visibility writes of the strip whose top pixel is (x, y), into the layer from key base.
+fn write_strip(x: i32, y: i32, best: array<vec2u, 4>, base: u32) {
     for (var r = 0; r < STRIP; r++) {
         if (best[r].x != 0u && y + r < i32(frame.size.y)) {
-            vis_write_owned(u32(y + r) * frame.size.x + u32(x), best[r].x, best[r].y);
+            vis_write_owned(base + u32(y + r) * frame.size.x + u32(x), best[r].x, best[r].y);
         }
     }
 }
 
+// The column of tile `tile` that thread lid owns, in the visibility layer from key base whose
+// vertices are moved by d (layer_shift; 0 at the pixel centres).
 // (The four strips are written out rather than looped over: a loop with this body is not
 // unrolled, and indexing the best arrays by its counter puts them in memory.)
-@compute @workgroup_size(TILE)
-fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid: u32,
-        @builtin(num_workgroups) nwg: vec3u) {
-    let k = workgroup_index(wid, nwg);
-    if (k >= status[STATUS_TILES]) {
-        return;
-    }
-    let tile = tile_queue[k];
+fn raster_column(tile: u32, lid: u32, base: u32, d: vec2i) {
     let x = i32((tile % frame.tiles.x) * TILE + lid);
     let y0 = i32((tile / frame.tiles.x) * TILE);
     if (x >= i32(frame.size.x)) {
         return;
     }
-    let p0 = pixel_centre(x, y0);
+    let p0 = pixel_centre(x, y0) + d;
     var b0 = array<vec2u, 4>();
     var b1 = array<vec2u, 4>();
     var b2 = array<vec2u, 4>();
@@ -170,8 +165,27 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid:
                         t, &b0, &b1, &b2, &b3);
         }
     }
-    write_strip(x, y0, b0);
-    write_strip(x, y0 + STRIP, b1);
-    write_strip(x, y0 + 2 * STRIP, b2);
-    write_strip(x, y0 + 3 * STRIP, b3);
+    write_strip(x, y0, b0, base);
+    write_strip(x, y0 + STRIP, b1, base);
+    write_strip(x, y0 + 2 * STRIP, b2, base);
+    write_strip(x, y0 + 3 * STRIP, b3, base);
+}
+
+// With SAMPLES, every layer of the visibility buffer in turn (the tile's list is walked once
+// per layer; the records' bboxes hold every pixel any of whose samples they can cover).
+@compute @workgroup_size(TILE)
+fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) lid: u32,
+        @builtin(num_workgroups) nwg: vec3u) {
+    let k = workgroup_index(wid, nwg);
+    if (k >= status[STATUS_TILES]) {
+        return;
+    }
+    let tile = tile_queue[k];
+#ifdef SAMPLES
+    for (var l = 0u; l <= SAMPLES; l++) {
+        raster_column(tile, lid, l * layer_keys(), layer_shift(l));
+    }
+#else
+    raster_column(tile, lid, 0u, vec2i(0));
+#endif
 }

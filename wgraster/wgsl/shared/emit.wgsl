@@ -1,7 +1,9 @@
 // Everything after clipping, shared by setup and clip: snap a triangle to 1/256 px, cull
 // it (back face, zero area, no pixel centre), and route it by size: small ones are
 // rasterized by the calling thread into the visibility buffer, larger ones get a RasterTri
-// record (bump-allocated, overflow flagged) for bin_count, bin_scatter and raster_tile.
+// record (bump-allocated, overflow flagged) for bin_count, bin_scatter and raster_tile. With
+// SAMPLES, a small triangle is rasterized into every layer of the visibility buffer, and a
+// record's bbox holds the pixels any of whose samples it can cover.
 // Needs `frame`, `faces`, `vert_instance`, `instances`, `materials`, `records`, `status`,
 // `dispatch` (indirect grids, atomic; grids.wgsl) and the visibility buffer (vis.wgsl).
 
@@ -30,7 +32,8 @@ fn triangle_input(t: u32) -> TriangleInput {
 // then one visibility write per set bit. A SIMD backend runs a loop as often as its busiest
 // lane needs and a write costs about the same with one lane active as with eight, so the
 // writes run once per covered pixel of the busiest lane rather than once per bbox pixel.
-fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32) {
+// `base`: the first key of the visibility layer written.
+fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32, base: u32) {
     let b0 = i32(edge_bias(v1, v2));
     let b1 = i32(edge_bias(v2, v0));
     let b2 = i32(edge_bias(v0, v1));
@@ -61,7 +64,7 @@ fn rasterize_small(v0: vec2i, v1: vec2i, v2: vec2i, z: vec4f, bb: vec4i, id: u32
                 let y = y0 + i32(bit >> sh);
                 let p = pixel_centre(x, y);
                 let d = depth_at(f32(edge32(v2, v0, p)), f32(edge32(v0, v1, p)), z);
-                vis_write(u32(y * width + x), depth_key(d), ikey);
+                vis_write(base + u32(y * width + x), depth_key(d), ikey);
             }
         }
     }
@@ -82,10 +85,9 @@ fn record_large(t: RasterTri) {
 
 // Snap, cull, bound and route one (possibly clipped) triangle.
 fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: bool) {
-    // a sample's raster view moves the vertices, so that its pixel centres are the samples
-    var v0 = snap(c0.xy / c0.w, frame.size) - frame.sample_shift;
-    var v1 = snap(c1.xy / c1.w, frame.size) - frame.sample_shift;
-    var v2 = snap(c2.xy / c2.w, frame.size) - frame.sample_shift;
+    var v0 = snap(c0.xy / c0.w, frame.size);
+    var v1 = snap(c1.xy / c1.w, frame.size);
+    var v2 = snap(c2.xy / c2.w, frame.size);
     var z = vec3f(c0.z / c0.w, c1.z / c1.w, c2.z / c2.w);
     var area = edge(v0, v1, v2);
     if (area == 0li) {
@@ -105,9 +107,10 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
     }
     let lo = min(min(v0, v1), v2);
     let hi = max(max(v0, v1), v2);
-    // Pixel centres inside [lo, hi]: x*256 + 128 in range.
-    let pmin = max((lo + vec2i(127)) >> vec2u(8u), vec2i(0));
-    let pmax = min((hi - vec2i(128)) >> vec2u(8u), vec2i(frame.size) - vec2i(1));
+    // Pixels with a sample inside [lo, hi] (x*256 + o in range for an offset o of
+    // frame.sample_span; the pixel centres alone: o = 128).
+    let pmin = max((lo + vec2i(255) - frame.sample_span.zw) >> vec2u(8u), vec2i(0));
+    let pmax = min((hi - frame.sample_span.xy) >> vec2u(8u), vec2i(frame.size) - vec2i(1));
     if (pmin.x > pmax.x || pmin.y > pmax.y) {
         return;
     }
@@ -116,9 +119,25 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
     let ext = pmax - pmin;
     // The pixel bbox is clipped to the screen, so also require narrow vertices: edge32 must
     // be exact (a huge triangle poking into a corner has a small clipped bbox).
+    // (Sample layers evaluate the edge functions up to a pixel further.)
+#ifdef SAMPLES
+    let narrow = max(hi.x - lo.x, hi.y - lo.y) <= NARROW_EXTENT - 256;
+#else
     let narrow = max(hi.x - lo.x, hi.y - lo.y) <= NARROW_EXTENT;
+#endif
     if (ext.x < frame.small_dim && ext.y < frame.small_dim && narrow) {
-        rasterize_small(v0, v1, v2, zz, bb, id);
+#ifdef SAMPLES
+        for (var l = 0u; l <= SAMPLES; l++) {
+            let d = layer_shift(l);
+            let lmin = max((lo - d + vec2i(127)) >> vec2u(8u), vec2i(0));
+            let lmax = min((hi - d - vec2i(128)) >> vec2u(8u), vec2i(frame.size) - vec2i(1));
+            if (all(lmin <= lmax)) {
+                rasterize_small(v0 - d, v1 - d, v2 - d, zz, vec4i(lmin, lmax), id, l * layer_keys());
+            }
+        }
+#else
+        rasterize_small(v0, v1, v2, zz, bb, id, 0u);
+#endif
     } else {
         record_large(RasterTri(v0, v1, v2, id, select(1u, 0u, narrow), zz, bb));
     }

@@ -18,9 +18,10 @@ fn tile_range(bb: vec4i) -> vec4i {
 // How a triangle meets tile (tx, ty), from its edge functions at the corners of the part
 // of the tile inside its pixel bbox (edge functions are linear, so their extremes over that
 // rectangle are at its corners):
-//   TILE_OVERLAP: some pixel centre there may be covered (conservative);
-//   TILE_COVERED: every pixel centre of the tile (clipped to the image) is covered: the
-//                 bbox holds the whole tile and all four corners are inside.
+//   TILE_OVERLAP: some pixel centre (or sample: frame.sample_span) there may be covered
+//                 (conservative);
+//   TILE_COVERED: every pixel centre and sample of the tile (clipped to the image) is
+//                 covered: the bbox holds the whole tile and all four corners are inside.
 const TILE_OVERLAP: u32 = 1u;
 const TILE_COVERED: u32 = 2u;
 
@@ -36,8 +37,10 @@ fn tile_coverage(t: RasterTri, tx: i32, ty: i32) -> TileCover {
     let tile_hi = min(tile_lo + vec2i(ts - 1), vec2i(frame.size) - vec2i(1));
     let lo = max(tile_lo, t.bbox.xy);
     let hi = min(tile_hi, t.bbox.zw);
-    let c = array<vec2i, 4>(pixel_centre(lo.x, lo.y), pixel_centre(hi.x, lo.y),
-                            pixel_centre(lo.x, hi.y), pixel_centre(hi.x, hi.y));
+    // the extreme samples of those pixels (the pixel centres alone: frame.sample_span = 128)
+    let s = frame.sample_span;
+    let c = array<vec2i, 4>(256 * lo + s.xy, vec2i(256 * hi.x + s.z, 256 * lo.y + s.y),
+                            vec2i(256 * lo.x + s.x, 256 * hi.y + s.w), 256 * hi + s.zw);
     // edge functions (v0, v1), (v1, v2), (v2, v0) at the four corners
     let a = array<vec2i, 3>(t.v0, t.v1, t.v2);
     var e: array<array<i64, 4>, 3>;

@@ -22,8 +22,8 @@ struct Frame {
     num_tiles: u32,
     num_vertices: u32,
     clip_capacity: u32,     // capacity of the clip list (triangles that need clipping)
-    sample_shift: vec2i,    // 1/256 px subtracted from snapped vertices: a sample's raster
-                            // view (samples.py); 0 for the pixel centres
+    sample_span: vec4i,     // xy, zw: the smallest and largest sample offsets in a pixel, in
+                            // 1/256 px from its corner (128 everywhere: the pixel centres alone)
 }
 
 // A triangle on setup's clip list, with the clip coordinates setup computed for it: the clip

@@ -10,6 +10,11 @@
 // phases over the whole frame: PHASE_DEPTH keeps the nearest depth, then PHASE_ID keeps
 // the lowest id among fragments at exactly that depth. Same bytes as VIS64.
 
+// SAMPLES=N (several samples per pixel): the buffer holds N + 1 layers of one key per pixel,
+// layer_keys() apart: layer 0 at the pixel centres, layer 1 + s at sample s
+// (sample_positions, pixels from the pixel's corner; samples.PATTERNS), each rasterized
+// exactly as the pixel centres of vertices moved by layer_shift.
+
 // Each mode defines the word a fragment writes (vis_slot), its value there (vis_value) and
 // whether the fragment is nearer than what the pixel holds (vis_nearer); the writes below
 // are the same text for all of them.
@@ -90,3 +95,26 @@ fn vis_write_owned(p: u32, dkey: u32, ikey: u32) {
         atomicStore(&vis[vis_slot(p)], vis_value(dkey, ikey));
     }
 }
+
+#ifdef SAMPLES
+override SAMPLES: u32;
+@group(1) @binding(1) var<storage, read> sample_positions: array<vec2f>;
+
+// Keys from one layer to the next (the buffer is bound whole).
+fn layer_keys() -> u32 {
+#ifdef VIS64
+    return arrayLength(&vis) / (SAMPLES + 1u);
+#else
+    return arrayLength(&vis) / (2u * (SAMPLES + 1u));
+#endif
+}
+
+// What layer l subtracts from snapped vertices (1/256 px) so that its pixel centres are
+// its samples.
+fn layer_shift(l: u32) -> vec2i {
+    if (l == 0u) {
+        return vec2i(0);
+    }
+    return vec2i(round(sample_positions[l - 1u] * SUBPIXEL)) - vec2i(128);
+}
+#endif
