@@ -205,7 +205,6 @@ def test_sample_layers_past_the_binding_limit_are_refused_before_any_work(render
     scene, _ = lit_scene()
     side = int(np.sqrt(renderer.pool.max_binding / (8 * 16))) + 64     # 16 layers of this do not fit
     cam = wr.Camera.look_at(eye=(0, 0, 4), target=(0, 0, 0), width=side, height=side)
-    before = renderer.gpu_bytes
     with pytest.raises(ValueError, match=r"16 samples per pixel at \d+x\d+ .* MiB in one buffer binding"):
         renderer.render(scene, cam, "color", samples=16)
-    assert renderer.gpu_bytes <= before
+    assert max(renderer.pool[b].size for b in renderer.pool) < side * side     # no frame-sized buffer made

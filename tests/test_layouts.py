@@ -1,5 +1,5 @@
 """The host's struct layouts (wgraster/layouts.py) are the shaders': this test parses the
-struct declarations of shared/types.wgsl, shared/outputs.wgsl and tessellate.wgsl, lays them out itself by
+struct declarations of shared/types.wgsl, shared/blocks.wgsl and tessellate.wgsl, lays them out itself by
 WGSL's rules (alignment and size of f32 / u32 / i32, vecN, matCxR, nested structs and
 arrays; a struct's size rounded up to its alignment) and compares every field's name, order,
 type, offset and size, and every struct's size, with the numpy dtypes; a field or a struct
@@ -22,7 +22,7 @@ from wgraster import layouts, packing
 from wgraster.shaders import SHADER_DIR
 from wgraster.shadows import ShadowView
 
-STRUCT_FILES = ("shared/types.wgsl", "shared/outputs.wgsl", "tessellate.wgsl")
+STRUCT_FILES = ("shared/types.wgsl", "shared/blocks.wgsl", "tessellate.wgsl")
 # families of WGSL constants (in STRUCT_FILES) whose host copy lives in layouts.py
 LAYOUT_PREFIXES = ("LIGHT_", "SHADING_", "STATUS_", "FAIL_")
 LAYOUT_NAMES = ("TILE", "CLUSTER", "MAX_LIGHTS", "NO_CONE", "NO_BOUNDS")

@@ -9,7 +9,7 @@ from .layouts import TILE
 
 WG_LINEAR = 64          # workgroup size of the 1-D passes (tessellate, transform, cull_clusters,
                         # clip, bin_count, bin_scatter, light_vertices, background)
-BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/outputs.wgsl)
+BLOCK_W, BLOCK_H = 4, 2  # shade's blocks of pixels (BLOCK_W, BLOCK_H in shared/blocks.wgsl)
 MAX_GROUPS = 65535      # workgroups per grid dimension
 MAX_CHUNK = 1 << 22     # triangles per setup chunk
 

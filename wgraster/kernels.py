@@ -45,7 +45,7 @@ GRIDS = ("pixels", "tiles", "triangles", "vertices")       # also the counts of 
 # where a pass anchored to one that a frame leaves out goes.
 RASTER_PASSES = ("cull_clusters", "setup", "clip", "bin_count", "bin_scan", "bin_scatter", "raster_tile")
 PASS_ORDER = ("tessellate", "transform", *(SHADOW_LABEL + p for p in RASTER_PASSES), "light_vertices",
-              *RASTER_PASSES, "background", "shade", "edges", "resolve")
+              *RASTER_PASSES, "background", "shade", "resolve")
 # Variables bound to part of a buffer without naming it.
 ALIASES = {"rays": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)}
 # Why a buffer of BUFFERS can be missing from a frame.

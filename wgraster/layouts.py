@@ -1,5 +1,5 @@
 """One source for the host side of the shaders' data: a numpy structured dtype per WGSL struct
-of ``shared/types.wgsl``, ``shared/outputs.wgsl`` and ``tessellate.wgsl`` (named as in WGSL, fields in WGSL order
+of ``shared/types.wgsl``, ``shared/blocks.wgsl`` and ``tessellate.wgsl`` (named as in WGSL, fields in WGSL order
 with their WGSL byte offsets, itemsize the WGSL struct size), the byte sizes derived from
 them, and host copies of the WGSL constants the host reads or writes.
 
@@ -193,7 +193,7 @@ RasterTri = struct(
     ("bbox", VEC4I, 48),
 )
 
-# ---- shared/outputs.wgsl --------------------------------------------------------------------
+# ---- shared/blocks.wgsl --------------------------------------------------------------------
 
 CoherentBlock = struct(
     16,
@@ -231,7 +231,7 @@ STRUCTS: dict[str, tuple[str, np.dtype]] = {
     **{name: ("shared/types.wgsl", globals()[name])
        for name in ("Frame", "ClipEntry", "Chunk", "Instance", "Lit", "Material", "TextureInfo", "Light",
                     "ViewRays", "ShadowView", "Cluster", "RasterTri")},
-    **{name: ("shared/outputs.wgsl", globals()[name]) for name in ("CoherentBlock", "FewBlock")},
+    **{name: ("shared/blocks.wgsl", globals()[name]) for name in ("CoherentBlock", "FewBlock")},
     **{name: ("tessellate.wgsl", globals()[name]) for name in ("TessVertex", "TessParams")},
 }
 

@@ -43,8 +43,8 @@ from .shaders import Modules, ShaderSource, shader_bindings
 # word offsets of the indirect grids in the dispatch buffer (DISPATCH_* in shared/dispatch.wgsl)
 DISPATCH_BIN_SCATTER, DISPATCH_RASTER_TILE, DISPATCH_BIN_COUNT, DISPATCH_CLIP = 0, 3, 6, 9
 DISPATCH_BYTES = 48
-# shade's four grids and list lengths in the shade_grid buffer (outputs.wgsl)
-GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_WORDS = 0, 4, 8, 12, 16
+# the grids and list lengths in the shade_grid buffer (shared/blocks.wgsl): shade's four, resolve's
+GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW, GRID_EDGES, GRID_WORDS = 0, 4, 8, 12, 16, 20
 SHADOW_LABEL = "shadow "    # prefix of the shadow views' pass names in Frame.timings
 
 
@@ -235,19 +235,28 @@ def build_plan(config: FrameConfig) -> list[Step]:
     layers = frozenset({f"SAMPLES={c.samples}"} if c.samples > 1 else ())
     for defines in phases:
         steps += _raster(Bind("frame"), Bind("vis"), defines | layers, chunks, "", binning, culling, 0)
+    many = c.samples > 1
     centre = Bind("vis", 0, 8 * c.pixels)     # layer 0: the pixel centres
-    out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in c.outputs)
-    out_binds = {b: b if b in c.outputs else "unused" for b in SHADE_OUTPUTS}
+    # with several samples per pixel, shade keeps the centres' linear radiance for resolve
+    written = c.outputs | ({"out_linear"} if many else set())
+    out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in written)
+    out_binds = {b: b if b in written else "unused" for b in SHADE_OUTPUTS}
     # what shading reads (shared/shading.wgsl), for shade and resolve
     shading = {
         "frame_uniform": "frame", "rays_uniform": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES),
         "vertex_color": "vertex_color" if c.gouraud else "unused_read", **shadow_binds,
         **same("faces", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal", "uvs",
                "textures", "texels", "colors")}
+    # background's sample side: the coverage output, and the edge list for resolve
+    coverage = "out_coverage" in c.outputs
+    sampled = (layers | ({"COVERAGE"} if coverage else set()),
+               {"out_coverage": "out_coverage"} if coverage else {})
+    samples_bind = {"vis_samples": Bind("vis", 8 * c.sample_layer, 8 * c.sample_layer * c.samples),
+                    "edge_pixels": "edge_pixels"} if many else {}
     steps += [
         Clear("shade_grid"),
-        dispatch("background", out_defines | ({"ALIGNED_BLOCKS"} if c.width % BLOCK_W == 0 else set()), {
-            "dispatch": "shade_grid", "vis": centre, **out_binds,
+        dispatch("background", out_defines | sampled[0] | ({"ALIGNED_BLOCKS"} if c.width % BLOCK_W == 0 else set()), {
+            "dispatch": "shade_grid", "vis": centre, **out_binds, **sampled[1], **samples_bind,
             **same("frame", "pixel_blocks", "out_color", "coherent_blocks", "few_blocks")},
             grid=linear_grid(c.shade_blocks)),
     ]
@@ -260,30 +269,10 @@ def build_plan(config: FrameConfig) -> list[Step]:
         steps.append(dispatch("shade", out_defines | lighting | variant | instance, {
             "blocks": blocks, "lists": "shade_grid", "vis": centre, **out_binds, **shading, **same("out_color")},
             indirect=("shade_grid", 4 * grid)))
-    return steps + _resolve(c, centre, shading, lighting | instance)
-
-
-def _resolve(c: FrameConfig, centre: Bind, shading: dict[str, Bind | str], defines: frozenset[str]) -> list[Step]:
-    """After shade: edges (the coverage output; with several samples per pixel the list of
-    pixels whose samples differ from their centre) and resolve (those pixels' colour from
-    their samples, the visibility buffer's layers after the first)."""
-    coverage = "out_coverage" in c.outputs
-    if c.samples == 1 and not coverage:
-        return []
-    many = c.samples > 1
-    layers = Bind("vis", 8 * c.sample_layer, 8 * c.sample_layer * c.samples) if many else centre
-    count = frozenset({f"SAMPLES={c.samples}"})
-    steps: list[Step] = [
-        Clear("resolve_grid"),
-        dispatch("edges", count | ({"COVERAGE"} if coverage else set()), {
-            "frame": "frame", "vis": centre, "vis_samples": layers,
-            "out_coverage": "out_coverage" if coverage else "unused",
-            "edge_pixels": "edge_pixels" if many else "unused", "dispatch": "resolve_grid"},
-            grid=linear_grid(c.pixels))]
     if many:
-        linear = "out_linear" in c.outputs
-        steps.append(dispatch("resolve", count | defines | ({"OUT_LINEAR"} if linear else set()), {
-            "lists": "resolve_grid", "out_linear": "out_linear" if linear else "unused", "vis_samples": layers,
-            **shading, **same("out_color", "edge_pixels", "sample_positions")},
-            indirect=("resolve_grid", 0)))
+        # the edge pixels' colour from their samples
+        steps.append(dispatch("resolve", layers | lighting | instance, {
+            "lists": "shade_grid", "vis": centre, **samples_bind, **shading,
+            **same("out_color", "out_linear", "sample_positions")},
+            indirect=("shade_grid", 4 * GRID_EDGES)))
     return steps

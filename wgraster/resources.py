@@ -107,14 +107,15 @@ BUFFERS: dict[str, BufferSpec] = {
     "vis": BufferSpec(STORAGE, lambda c: 8 * (c.pixels if c.samples == 1 else c.sample_layer * (c.samples + 1)),
                       dtype=L.VEC2U, per_pixel=True),
     "out_color": _output(RGBA8, "out_color"),
-    "out_linear": _output(L.VEC4F, "out_linear"),
+    # also kept, not read back, with several samples per pixel: the centres' radiance for resolve
+    "out_linear": BufferSpec(STORAGE, lambda c: c.pixels * 16, readback=True,
+                             when=lambda c: "out_linear" in c.outputs or c.samples > 1, dtype=L.VEC4F, per_pixel=True),
     "out_depth": _output(L.F32, "out_depth"),
     "out_normal": _output(VEC3F, "out_normal"),
     "out_ids": _output(L.VEC2I, "out_ids"),
     "out_coverage": _output(L.F32, "out_coverage"),
-    # several samples per pixel: the pixels edges lists for resolve, and resolve's grid and list length
+    # several samples per pixel: the pixels background lists for resolve
     "edge_pixels": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_many_samples),
-    "resolve_grid": BufferSpec(INDIRECT, lambda c: 16, exact=False),
     "tile_count": BufferSpec(STORAGE, _tiles),
     "tile_fill": BufferSpec(STORAGE, _tiles),
     "tile_wide": BufferSpec(STORAGE, _tiles),
@@ -133,7 +134,7 @@ BUFFERS: dict[str, BufferSpec] = {
     "shade_grid": BufferSpec(INDIRECT, lambda c: 4 * GRID_WORDS, exact=False),
     # shade's lists of pixel blocks (it stops at their lengths in shade_grid): block indices,
     # and for coherent and pair blocks a CoherentBlock, for few blocks a FewBlock
-    # (shared/outputs.wgsl)
+    # (shared/blocks.wgsl)
     "pixel_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * 4),
     "coherent_blocks": BufferSpec(STORAGE, lambda c: c.shade_blocks * COHERENT_BLOCK_BYTES,
                                   dtype=L.CoherentBlock),

@@ -7,13 +7,20 @@
 // on a multiple of 4 pixels) a block row is read as 2 vec4 loads and written as one vec4
 // store per 32-bit output: on a CPU backend each load or store instruction costs about the
 // same whatever its width, and this pass touches every pixel.
-// Reads: frame, vis. Writes: out_color and the requested AOVs out_linear, out_depth,
-//        out_normal, out_ids (empty blocks), pixel_blocks (block indices), coherent_blocks
+// With several samples per pixel (SAMPLES=N), it also compares each pixel's samples with its
+// centre: a pixel whose samples all show the centre's triangle (or all the background, as the
+// centre does) has its colour from shade or from here; every other pixel goes on the edge
+// list, whose colours resolve computes from the samples.
+// Reads: frame, vis (the pixel centres), vis_samples (SAMPLES: N layers of arrayLength / N
+//        keys). Writes: out_color and the requested AOVs out_linear, out_depth,
+//        out_normal, out_ids (empty blocks), out_coverage (COVERAGE: every pixel's fraction
+//        of covered samples), edge_pixels (SAMPLES: pixel indices), pixel_blocks (block
+//        indices), coherent_blocks
 //        (CoherentBlock: the block's index, its triangles and which pixels show which; the
 //        coherent list from the start, the pair list from the end), few_blocks (FewBlock
 //        entries: the same for three or four triangles), dispatch (the shade_grid buffer,
-//        cleared beforehand and named for grow_grid: the four grids and list lengths at
-//        GRID_PIXELS, GRID_COHERENT, GRID_PAIRS and GRID_FEW).
+//        cleared beforehand and named for grow_grid: the five grids and list lengths at
+//        GRID_PIXELS, GRID_COHERENT, GRID_PAIRS, GRID_FEW and GRID_EDGES).
 #import types
 #import dispatch
 #import color
@@ -25,6 +32,22 @@
 @group(0) @binding(3) var<storage, read_write> dispatch: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> coherent_blocks: array<CoherentBlock>;
 @group(0) @binding(10) var<storage, read_write> few_blocks: array<FewBlock>;
+#ifdef COVERAGE
+#ifdef ALIGNED_BLOCKS
+@group(0) @binding(11) var<storage, read_write> out_coverage: array<vec4f>;
+#else
+@group(0) @binding(11) var<storage, read_write> out_coverage: array<f32>;
+#endif
+#endif
+#ifdef SAMPLES
+override SAMPLES: u32;
+#ifdef ALIGNED_BLOCKS
+@group(0) @binding(12) var<storage, read> vis_samples: array<vec4u>;        // two keys each
+#else
+@group(0) @binding(12) var<storage, read> vis_samples: array<vec2u>;
+#endif
+@group(0) @binding(13) var<storage, read_write> edge_pixels: array<u32>;
+#endif
 #ifdef ALIGNED_BLOCKS
 @group(0) @binding(1) var<storage, read> vis: array<vec4u>;             // two keys each
 @group(0) @binding(4) var<storage, read_write> out_color: array<vec4u>;
@@ -145,6 +168,109 @@ fn list_block(b: u32, seen: Seen) {
     grow_for_entry(grid, k, select(SHADE_WG / SHADE_BLOCK, SHADE_WG, n <= FEW_MAX));
 }
 
+// The samples of a block row of 4 pixels from pixel p: how many of each pixel's samples are
+// covered, and whether they all show what the pixel's centre shows (the triangle, or the
+// background). With ALIGNED_BLOCKS a layer's row is two vec4 loads (p a multiple of 4).
+struct RowSamples {
+    covered: vec4u,
+    same: vec4<bool>,
+}
+
+#ifdef ALIGNED_BLOCKS
+fn row_keys(a: vec4u, b: vec4u) -> array<vec4u, 2> {
+    return array<vec4u, 2>(vec4u(a.x, a.z, b.x, b.z), vec4u(a.y, a.w, b.y, b.w));    // ids, depths
+}
+#endif
+
+fn row_samples(p: u32) -> RowSamples {
+#ifdef ALIGNED_BLOCKS
+    let centre = row_keys(vis[p / 2u], vis[p / 2u + 1u]);
+#else
+    var centre: array<vec4u, 2>;
+    for (var k = 0u; k < 4u; k++) {
+        let key = vis[min(p + k, frame.size.x * frame.size.y - 1u)];
+        centre[0][k] = key.x;
+        centre[1][k] = key.y;
+    }
+#endif
+    let hit = centre[1] != vec4u(0u);
+#ifdef SAMPLES
+#ifdef ALIGNED_BLOCKS
+    let layer = 2u * arrayLength(&vis_samples) / SAMPLES;      // in keys
+#else
+    let layer = arrayLength(&vis_samples) / SAMPLES;
+#endif
+    var r = RowSamples(vec4u(0u), vec4<bool>(true));
+    for (var s = 0u; s < SAMPLES; s++) {
+#ifdef ALIGNED_BLOCKS
+        let q = (s * layer + p) / 2u;       // layer is a multiple of 32 keys
+        let keys = row_keys(vis_samples[q], vis_samples[q + 1u]);
+#else
+        var keys: array<vec4u, 2>;
+        for (var k = 0u; k < 4u; k++) {
+            let key = vis_samples[s * layer + min(p + k, frame.size.x * frame.size.y - 1u)];
+            keys[0][k] = key.x;
+            keys[1][k] = key.y;
+        }
+#endif
+        let h = keys[1] != vec4u(0u);
+        r.covered += select(vec4u(0u), vec4u(1u), h);
+        r.same = r.same & (h == hit) & (!h | (keys[0] == centre[0]));
+    }
+    return r;
+#else
+    return RowSamples(select(vec4u(0u), vec4u(1u), hit), vec4<bool>(true));
+#endif
+}
+
+// The coverage output of the block row of 4 pixels from pixel p (COVERAGE) and, with SAMPLES,
+// its edge pixels as bits k0.. of the returned mask.
+fn sample_row(p: u32, k0: u32, x0: u32) -> u32 {
+    let r = row_samples(p);
+#ifdef SAMPLES
+    let coverage = vec4f(r.covered) / f32(SAMPLES);
+#else
+    let coverage = vec4f(r.covered);
+#endif
+#ifdef COVERAGE
+#ifdef ALIGNED_BLOCKS
+    out_coverage[p / 4u] = coverage;
+#else
+    for (var k = 0u; k < 4u; k++) {
+        if (x0 + k < frame.size.x) {
+            out_coverage[p + k] = coverage[k];
+        }
+    }
+#endif
+#endif
+    let inside = vec4u(x0) + vec4u(0u, 1u, 2u, 3u) < vec4u(frame.size.x);
+    let edge = select(vec4u(0u), vec4u(1u, 2u, 4u, 8u), !r.same & inside);
+    return (edge.x | edge.y | edge.z | edge.w) << k0;
+}
+
+// The coverage output of the block's pixels (COVERAGE) and, with SAMPLES, its edge pixels
+// appended to the edge list (one atomic per block).
+fn sample_block(origin: vec2u) {
+    let p = origin.y * frame.size.x + origin.x;
+    var edges = sample_row(p, 0u, origin.x);
+    if (origin.y + 1u < frame.size.y) {
+        edges |= sample_row(p + frame.size.x, 4u, origin.x);
+    }
+#ifdef SAMPLES
+    if (edges != 0u) {
+        let n = countOneBits(edges);
+        var at = atomicAdd(&dispatch[GRID_EDGES + 3u], n);
+        grow_grid(GRID_EDGES, (at + n + WG_LINEAR - 1u) / WG_LINEAR);
+        while (edges != 0u) {
+            let q = block_pixel(origin, firstTrailingBit(edges));
+            edges &= edges - 1u;
+            edge_pixels[at] = q.y * frame.size.x + q.x;
+            at++;
+        }
+    }
+#endif
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg: vec3u) {
     let b = linear_index(gid, nwg);
@@ -172,4 +298,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) nwg:
     } else {
         write_background(origin);
     }
+#ifdef SAMPLES
+    sample_block(origin);
+#else
+#ifdef COVERAGE
+    sample_block(origin);
+#endif
+#endif
 }
