@@ -17,9 +17,11 @@ What is measured, per render, against the same scene rendered with ``shadow=Fals
 Tolerances:
 * the boundary band: points whose analytic shadow state changes within ``margin`` world
   units in the receiver's plane are not compared byte for byte. ``margin`` is
-  (pcf // 2 + 0.5 + normal_offset + light_offset + 1) shadow-map texels (world size at the
-  receiver): the PCF kernel radius, the half texel of the map's sampling, the lateral shift
-  of the lookup point by the two offsets, and one texel of slack.
+  (pcf // 2 + 1 + normal_offset + light_offset + 0.5) shadow-map texels (world size at the
+  receiver): the PCF kernel's reach from the lookup point (the tent-weighted kernel of
+  pcf > 1 reaches (pcf + 1) / 2 texels, hard shadows the lookup's texel, within a texel), the
+  lateral shift of the lookup point by the two offsets, and the half texel of the map's
+  sampling of the occluder's edge.
 * IoU of the shadowed region against the analytic one: >= 0.98 (directional), >= 0.95 (spot,
   point). Boundary pixels go either way by up to about a texel, and the tessellated spheres
   are inscribed in the analytic ones (chord gap ~3e-4 of the radius).
@@ -191,7 +193,7 @@ def stable_occlusion(p: np.ndarray, axes, margin: float, light, spheres=(), boxe
 
 
 def margin_texels(s: wr.Shadow) -> float:
-    return s.pcf // 2 + 0.5 + s.normal_offset + s.light_offset + 1.0
+    return s.pcf // 2 + 1.0 + s.normal_offset + s.light_offset + 0.5
 
 
 def ortho_texel(scene: wr.Scene, s: wr.Shadow) -> float:
@@ -834,3 +836,65 @@ def test_back_faces_do_not_shadow_lit_front_faces(renderer):
     bad = ~same_bytes(with_s, plain)
     check(not bad.any(), "shadows_slab_top", with_s.instance_id == 0, bad, np.zeros_like(bad),
           f"{bad.sum()} pixels of the thin slab's lit top are self-shadowed by its bottom")
+
+
+# ---------------------------------------------------------------------------------------------
+# 8. Smooth PCF edges: the shadow term is continuous in the lookup position
+# ---------------------------------------------------------------------------------------------
+
+EDGE_DIR = np.array([np.cos(np.radians(20.0)), np.sin(np.radians(20.0)), 0.0])   # 20 deg off the texel rows
+EDGE_NORMAL = np.array([-EDGE_DIR[1], EDGE_DIR[0], 0.0])                       # towards the occluder
+EDGE_TEXELS = 36                # map texels across the image
+
+
+@pytest.mark.parametrize("pcf", [2, 3, 5])
+def test_pcf_shadow_edge_has_no_staircase(renderer, pcf):
+    """A straight shadow edge at 20 degrees to the map's texel rows, texels larger than pixels:
+    a quad at z = 0.5 over the half-plane EDGE_NORMAL . x > 0 of a 4 x 4 floor, the light
+    straight down (so the offsets move the lookup along the light's axis only, and a pixel
+    step moves it s = 36 / 192 texels along one axis of the map), an orthographic camera
+    between the two looking down at the floor. The documented kernel is a box of ``pcf``
+    texels whose comparisons are bilinearly weighted (a tent), so the shadow term is a
+    continuous, piecewise-bilinear function of the lookup position whose slope along a map
+    axis is at most 1 / pcf per texel. Measured on the visibility of every floor pixel:
+    * monotone: it never decreases away from the occluder (along rows and along columns);
+    * no step between row or column neighbours larger than s / pcf (+1e-4 for the float32
+      colour arithmetic). A box filter of the lookup's texel and its neighbours is a
+      staircase instead: constant within a texel, stepping by multiples of 1 / pcf^2 where
+      the lookup crosses into the next texel (up to 1/2, 1/3 and 1/5 for pcf 2, 3 and 5);
+    * centred on the lookup point: the mean over the pixels within 0.05 texel of the
+      analytic edge is 1/2 within 0.03 (~100 pixels along 38 texels of edge);
+    * as wide as the kernel: beyond its reach from the edge, (pcf + 1) / 2 texels along each
+      map axis, i.e. (pcf + 1) / 2 (|cos 20| + |sin 20|) texels across the edge, the lit side
+      has the unshadowed render's bytes and the shadowed side the ambient-only render's."""
+    floor = [(floor_quad(2.0), FLOOR, None)]
+    occluder = [(quad(-1.5 * EDGE_DIR + (0, 0, 0.5), 3.0 * EDGE_DIR, 1.5 * EDGE_NORMAL), FLOOR, None)]
+    sun = wr.DirectionalLight((0.0, 0.0, -1.0))
+    texel = ortho_texel(scene_of(floor + occluder, []), DEFAULT)
+    size = 192
+    cam = wr.Camera.orthographic_look_at((0.0, 0.0, 0.3), (0, 0, 0), (0, 1, 0), height_extent=EDGE_TEXELS * texel,
+                                         width=size, height=size, near=0.01, far=1.0)
+    with_s, plain, amb = render_trio(renderer, floor + occluder, sun, wr.Shadow(pcf=pcf), cam,
+                                     outputs=("color", "color_linear", "instance_id"))
+    assert (with_s.instance_id == 0).all()
+    vis = visibility(with_s, plain, amb)
+    d = plane_points(cam, (0, 0, 1), 0.0) @ EDGE_NORMAL / texel      # texels from the edge, + in shadow
+    step = EDGE_TEXELS / size / pcf + 1e-4
+    # image rows run along -y and columns along +x: both away from the occluder
+    for axis, along in ((0, "columns"), (1, "rows")):
+        diff = np.diff(vis, axis=axis)
+        assert diff.min() >= -1e-5, f"the shadow term falls by {-diff.min():.4f} away from the occluder ({along})"
+        bad = np.pad(np.abs(diff) > step, [(0, axis == 0), (0, axis == 1)])
+        if bad.any():
+            path = fail_image(f"shadows_pcf{pcf}_staircase", np.ones_like(bad), bad, np.zeros_like(bad))
+            pytest.fail(f"{bad.sum()} neighbouring pixels along the {along} differ by up to "
+                        f"{np.abs(diff).max():.4f} > s / pcf = {step:.4f}: a staircase (image: {path})")
+    on_edge = np.abs(d) < 0.05
+    assert on_edge.sum() > 100
+    assert abs(vis[on_edge].mean() - 0.5) <= 0.03, f"mean shadow term on the edge {vis[on_edge].mean():.4f}"
+    # a texel centre within (pcf + 1) / 2 texels of the lookup point along both map axes (the
+    # world's x and y here) has a weight; the map samples the occluder at texel centres
+    reach = (pcf + 1) / 2 * (abs(EDGE_NORMAL[0]) + abs(EDGE_NORMAL[1])) + 0.01
+    assert (d < -reach).sum() > 1000 and (d > reach).sum() > 1000
+    assert same_bytes(with_s, plain)[d < -reach].all(), "lit beyond the kernel's reach: not the unshadowed bytes"
+    assert same_bytes(with_s, amb)[d > reach].all(), "shadowed beyond the kernel's reach: not the ambient bytes"

@@ -2,7 +2,8 @@
 // Graphics). The point is moved off the surface by `normal offset` (+ half the PCF kernel
 // width times the slope, except for area lights) texels along the geometric normal (on the
 // light's side) and `light offset` texels towards the light, then compared with the stored
-// depth of the nearest occluder; PCF averages the comparison over a kernel of texels.
+// depth of the nearest occluder; PCF averages the comparison over a kernel of texels
+// (tent_pcf; one texel, hard shadows, for pcf = 1).
 // Needs `shadow_views` declared by the including pass, and
 // `fn shadow_texel(v: ShadowView, t: vec2i) -> u32`, the stored key of texel t (already
 // clamped to the map) of view v, which the including pass provides: the compute passes by
@@ -118,7 +119,7 @@ fn shadow_visibility(li: u32, p: vec3f, ng: vec3f, to_light: vec3f) -> f32 {
 // centred on the lookup point st, each comparison bilinearly interpolated between the four
 // texel centres around its position (what k x k hardware comparisons with linear filtering
 // give). Every texel centre of the (k + 1) x (k + 1) around st enters with the weight
-// (k^2 in all) w_x w_y, w = 1 - f, 1, ..., 1, f along each axis, f the sub-texel position of
+// w_x w_y (summing to k^2), w = 1 - f, 1, ..., 1, f along each axis, f the sub-texel position of
 // st - k/2: a box of k texels convolved with a tent of one texel either side, so the shadow
 // term is a continuous function of st (no per-texel staircase at the edges). The lit and
 // shadowed weights are summed apart, so fully lit is exactly 1 and fully shadowed exactly 0.
