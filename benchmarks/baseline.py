@@ -10,9 +10,23 @@ depth32float ``less`` attachment, back faces culled per material, and a third at
 (r32sint) gets each fragment's triangle (``@builtin(primitive_index)``, offset by the node's
 first triangle). Shadow maps are drawn by a depth-only pass per map into the layers of one
 depth texture and filtered in the fragment shader by hardware comparisons
-(``textureSampleCompareLevel``), with wgraster's light cameras (``wgraster.shadows``) and its
-lookup offsets. Not a script of its own: ``benchmarks/bench.py`` and ``benchmarks/floor.py``
-measure it.
+(``textureSampleCompareLevel`` with a linear-filtering comparison sampler: each of the k x k
+taps bilinearly weighted, wgraster's tent-weighted PCF; one tap at the texel's centre for hard
+shadows), with wgraster's light cameras (``wgraster.shadows``) and its lookup offsets. Not a
+script of its own: ``benchmarks/bench.py`` and ``benchmarks/floor.py`` measure it.
+
+Anti-aliasing: ``render(..., samples=4)`` draws the main pass with 4x MSAA, as a speed-minded
+user would: a multisampled colour target resolved by the pass itself (``resolve_target``) into
+the single-sample image that is read back, the multisampled colour discarded, a multisampled
+depth32float attachment, and the triangle ids as a multisampled r32sint attachment (4 samples of
+r32sint need the adapter feature ``MSAA_FEATURE``, which ``baseline_device`` asks for where the
+adapter has it). Integer ids and depth do not resolve by averaging, and a multisampled texture
+cannot be copied to a buffer, so one small full-screen pass picks each pixel's sample 0 of depth
+and ids into single-sample targets: the frame reads back the same three images as the 1-sample
+frame, at the cost of that pass and no second geometry pass. (Sample 0 of the standard 4x pattern
+is not the pixel's centre, so along silhouettes and shared edges its depth, coverage and ids may
+differ from the 1-sample frame's.) The shadow maps stay single-sample. ``supported_samples``
+says which counts the device takes (lavapipe: 1 and 4).
 """
 
 from __future__ import annotations
@@ -37,6 +51,9 @@ from wgraster.scene import (
 from wgraster.shadows import ShadowView, shadow_views
 
 FEATURE = "primitive-index"        # the fragment's triangle: @builtin(primitive_index)
+MSAA_FEATURE = "texture-adapter-specific-format-features"   # r32sint with 4 samples (the ids)
+SAMPLE_COUNTS = (1, 2, 4, 8, 16)   # what render(samples=...) may ask for; supported_samples() tries each
+TARGET_FORMATS = ("rgba8unorm-srgb", "depth32float", "r32sint")    # colour, depth, triangle ids
 DRAW_STRIDE = 256                  # bytes per node's draw constants (the dynamic-offset alignment)
 DRAW_BYTES = 176                   # struct Draw
 LIGHT_BYTES = 144                  # struct Light
@@ -77,10 +94,51 @@ fn vs_shadow(@location(0) pos: vec3f) -> @builtin(position) vec4f {
 }
 """
 
+# The MSAA frame's second pass: sample 0 of the multisampled depth and ids of each pixel into
+# single-sample targets that can be copied out (a full-screen triangle, no vertex buffers).
+_PICK_WGSL = """
+@group(0) @binding(0) var depth_ms: texture_depth_multisampled_2d;
+@group(0) @binding(1) var ids_ms: texture_multisampled_2d<i32>;
+
+@vertex
+fn vs_full(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f {
+    let uv = vec2f(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4f(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+
+struct Picked {
+    @location(0) depth: f32,
+    @location(1) triangle: i32,
+}
+
+@fragment
+fn fs_pick(@builtin(position) p: vec4f) -> Picked {
+    let xy = vec2i(p.xy);
+    return Picked(textureLoad(depth_ms, xy, 0), textureLoad(ids_ms, xy, 0).x);
+}
+"""
+
 _VERTEX_BUFFERS = [   # positions, normals (model space)
     {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]},
     {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 1}]},
 ]
+
+
+class _Targets(NamedTuple):
+    """One sample count's targets at the current size: ``read`` the three single-sample
+    textures copied out (colour, depth, ids), ``textures`` every texture (to free), the main
+    pass's attachments (``resolve``: the colour's resolve target; None with one sample) and,
+    with several samples, the full-screen pass's bind group (``pick``) and attachments
+    (``picked``: depth and ids of sample 0)."""
+
+    read: list[wgpu.GPUTexture]
+    textures: list[wgpu.GPUTexture]
+    color: wgpu.GPUTextureView
+    resolve: wgpu.GPUTextureView | None
+    depth: wgpu.GPUTextureView
+    ids: wgpu.GPUTextureView
+    pick: wgpu.GPUBindGroup | None
+    picked: list[wgpu.GPUTextureView] = []
 
 
 class Images(NamedTuple):
@@ -95,11 +153,13 @@ class Images(NamedTuple):
 
 
 def baseline_device(adapter: wgpu.GPUAdapter) -> wgpu.GPUDevice:
-    """A device of ``adapter`` with what the baseline needs (``FEATURE``): wgraster's own
-    device does not ask for it."""
+    """A device of ``adapter`` with what the baseline needs (``FEATURE``), and ``MSAA_FEATURE``
+    where the adapter has it (the ids' attachment of an MSAA frame): wgraster's own device
+    asks for neither."""
     if FEATURE not in adapter.features:
         raise ValueError(f"the render-pipeline baseline needs the adapter feature {FEATURE!r}")
-    return adapter.request_device_sync(label="lean render pipeline", required_features=[FEATURE])
+    features = [FEATURE] + ([MSAA_FEATURE] if MSAA_FEATURE in adapter.features else [])
+    return adapter.request_device_sync(label="lean render pipeline", required_features=features)
 
 
 def _align(n: int, a: int) -> int:
@@ -142,12 +202,21 @@ def _shadow_function(k: int, light: Light, view: ShadowView, layer: int) -> str:
     """``shadow_k``: the fraction of light k reaching p, as wgraster's shadow lookup computes
     it (shared/shadow.wgsl): p moved off the surface along its normal by the normal offset plus
     half the PCF width times the slope, and towards the light by the light offset (texels), then
-    a PCF of ``pcf`` x ``pcf`` hardware depth comparisons around its texel."""
+    the average of ``pcf`` x ``pcf`` linearly filtered hardware comparisons of a box of ``pcf``
+    texels centred on it (wgraster's ``tent_pcf``: every texel of the (pcf + 1)^2 around it
+    weighted by the box convolved with a one-texel tent; for an even ``pcf`` the box's taps sit
+    half a texel off the integer offsets, so the point moves by half a texel), or with
+    ``pcf`` = 1 the comparison of the one texel it falls in (filtered at that texel's centre)."""
     f = f"frame.lights[{k}]"
     pcf = light.shadow.pcf
     half = (pcf - 1) // 2
+    res = float(view.camera.width)
+    if pcf == 1:
+        at = f"(floor(st * {res}) + 0.5) / {res}"
+    else:
+        at = "st" if pcf % 2 else f"st - vec2f({0.5 / res})"
     taps = " +\n        ".join(
-        f"textureSampleCompareLevel(shadow_maps, shadow_sampler, st, {layer}, z, vec2i({dx}, {dy}))"
+        f"textureSampleCompareLevel(shadow_maps, shadow_sampler, uv, {layer}, z, vec2i({dx}, {dy}))"
         for dy in range(-half, pcf - half) for dx in range(-half, pcf - half))
     perspective = not view.camera.orthographic
     texel = f"{f}.shadow.x * (vp * vec4f(p, 1.0)).w" if perspective else f"{f}.shadow.x"
@@ -166,6 +235,7 @@ def _shadow_function(k: int, light: Light, view: ShadowView, layer: int) -> str:
             "    }\n"
             "    let st = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);\n"
             "    let z = max(ndc.z, 0.0);\n"
+            f"    let uv = {at};\n"
             f"    return ({taps}) / {float(pcf * pcf)};\n"
             "}\n")
 
@@ -323,11 +393,14 @@ class RenderPipelineBaseline:
             depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"})
         self._frame_entry = {"binding": 0, "visibility": vertex | fragment, "buffer": {"type": "uniform"}}
         self._draw_entry = draw_entry
-        self.sampler = device.create_sampler(compare="less-equal", mag_filter="nearest", min_filter="nearest")
+        self.sampler = device.create_sampler(compare="less-equal", mag_filter="linear", min_filter="linear")
         self._modules: dict[str, tuple] = {}
-        self._pipelines: dict[tuple[str, str, str], wgpu.GPURenderPipeline] = {}
+        self._pipelines: dict[tuple[str, str, str, int], wgpu.GPURenderPipeline] = {}
         self._buffers: list[wgpu.GPUBuffer] = []
         self._size: tuple[int, int] | None = None
+        self._frames: dict[int, _Targets] = {}             # per sample count, at self._size
+        self._samples: tuple[int, ...] | None = None
+        self._pick: tuple[wgpu.GPUBindGroupLayout, wgpu.GPURenderPipeline] | None = None
         self.shadow_texture: wgpu.GPUTexture | None = None
         self.shadow_layers: list[wgpu.GPUTextureView] = []
         self.tri_offsets = np.zeros(0, np.int64)
@@ -348,9 +421,10 @@ class RenderPipelineBaseline:
                                      self.device.create_shader_module(label="baseline_render", code=source))
         return self._modules[source]
 
-    def _pipeline(self, source: str, cull: str, face: str) -> wgpu.GPURenderPipeline:
-        """The main pass's pipeline of one source for a cull mode and front face."""
-        key = source, cull, face
+    def _pipeline(self, source: str, cull: str, face: str, samples: int = 1) -> wgpu.GPURenderPipeline:
+        """The main pass's pipeline of one source for a cull mode, front face and sample
+        count."""
+        key = source, cull, face, samples
         if key not in self._pipelines:
             _, layout, module = self._modules[source]
             self._pipelines[key] = self.device.create_render_pipeline(
@@ -358,9 +432,27 @@ class RenderPipelineBaseline:
                 vertex={"module": module, "entry_point": "vs_main", "buffers": _VERTEX_BUFFERS},
                 primitive={"topology": "triangle-list", "front_face": face, "cull_mode": cull},
                 depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"},
+                multisample={"count": samples},
                 fragment={"module": module, "entry_point": "fs_main",
                           "targets": [{"format": "rgba8unorm-srgb"}, {"format": "r32sint"}]})
         return self._pipelines[key]
+
+    def supported_samples(self) -> tuple[int, ...]:
+        """The sample counts of ``SAMPLE_COUNTS`` that ``render`` can draw on this device: those
+        of which a texture of each target format can be made (wgpu guarantees 1 and 4 for the
+        colour and depth formats; 4 for r32sint with ``MSAA_FEATURE``). Lavapipe: 1 and 4."""
+        if self._samples is None:
+            ok = []
+            for n in SAMPLE_COUNTS:
+                try:
+                    for f in TARGET_FORMATS:
+                        self.device.create_texture(size=(1, 1, 1), format=f, sample_count=n,
+                                                   usage=wgpu.TextureUsage.RENDER_ATTACHMENT).destroy()
+                except wgpu.GPUError:
+                    continue
+                ok.append(n)
+            self._samples = tuple(ok)
+        return self._samples
 
     def _upload(self, data: np.ndarray, usage: int) -> wgpu.GPUBuffer:
         buf = self.device.create_buffer_with_data(data=np.ascontiguousarray(data), usage=usage)
@@ -401,7 +493,8 @@ class RenderPipelineBaseline:
             face = "cw" if np.linalg.det(model[:3, :3]) < 0 else "ccw"   # a mirroring transform
             cull = "none" if n.material.double_sided else "back"
             first, base = meshes[id(n.mesh)]
-            self.draws.append((self._pipeline(source, cull, face), k * DRAW_STRIDE, first, 3 * counts[k], base))
+            self._pipeline(source, cull, face)           # compiled here; other sample counts on first use
+            self.draws.append(((source, cull, face), k * DRAW_STRIDE, first, 3 * counts[k], base))
         if pairs:
             vertex = wgpu.BufferUsage.VERTEX
             self.vertex_buffers = [self._upload(np.concatenate(positions).astype(np.float32), vertex),
@@ -437,38 +530,80 @@ class RenderPipelineBaseline:
         return [{"binding": 2, "resource": self.shadow_texture.create_view(dimension="2d-array")},
                 {"binding": 3, "resource": self.sampler}]
 
-    def _targets(self, width: int, height: int) -> None:
-        if self._size == (width, height):
-            return
-        self._size = (width, height)
-        usage = wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC
-        self.targets = [self.device.create_texture(size=(width, height, 1), format=f, usage=usage)
-                        for f in ("rgba8unorm-srgb", "depth32float", "r32sint")]
-        self.attachments = [t.create_view() for t in self.targets]
-        self.row_bytes = _align(width * 4, 256)
-        self.staging = self.device.create_buffer(size=3 * self.row_bytes * height, usage=_MAP_READ)
+    def _targets(self, width: int, height: int, samples: int) -> _Targets:
+        """The frame's targets of one sample count (kept per count: a run that alternates
+        counts makes each once per size), and the staging buffer they share."""
+        if self._size != (width, height):
+            for t in (t for f in self._frames.values() for t in f.textures):
+                t.destroy()
+            if self._size is not None:
+                self.staging.destroy()
+            self._frames.clear()
+            self._size = (width, height)
+            self.row_bytes = _align(width * 4, 256)
+            self.staging = self.device.create_buffer(size=3 * self.row_bytes * height, usage=_MAP_READ)
+        if samples not in self._frames:
+            self._frames[samples] = self._make_targets(width, height, samples)
+        return self._frames[samples]
+
+    def _make_targets(self, width: int, height: int, samples: int) -> _Targets:
+        if samples not in self.supported_samples():
+            raise ValueError(f"the render-pipeline baseline cannot draw samples={samples} on this device "
+                             f"(it takes {', '.join(map(str, self.supported_samples()))})")
+        size, out = (width, height, 1), wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC
+        read = [self.device.create_texture(size=size, format=f, usage=out)   # what is copied out
+                for f in ("rgba8unorm-srgb", "depth32float" if samples == 1 else "r32float", "r32sint")]
+        if samples == 1:
+            views = [t.create_view() for t in read]
+            return _Targets(read, read, views[0], None, views[1], views[2], None)
+        ms = wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.TEXTURE_BINDING
+        color, depth, ids = (self.device.create_texture(size=size, format=f, sample_count=samples, usage=ms)
+                             for f in TARGET_FORMATS)
+        if self._pick is None:
+            module = self.device.create_shader_module(label="baseline_pick", code=_PICK_WGSL)
+            fragment = wgpu.ShaderStage.FRAGMENT
+            layout = self.device.create_bind_group_layout(entries=[
+                {"binding": 0, "visibility": fragment,
+                 "texture": {"sample_type": "depth", "multisampled": True}},
+                {"binding": 1, "visibility": fragment,
+                 "texture": {"sample_type": "sint", "multisampled": True}}])
+            self._pick = layout, self.device.create_render_pipeline(
+                layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
+                vertex={"module": module, "entry_point": "vs_full", "buffers": []},
+                primitive={"topology": "triangle-list"},
+                fragment={"module": module, "entry_point": "fs_pick",
+                          "targets": [{"format": "r32float"}, {"format": "r32sint"}]})
+        group = self.device.create_bind_group(layout=self._pick[0], entries=[
+            {"binding": 0, "resource": depth.create_view()}, {"binding": 1, "resource": ids.create_view()}])
+        return _Targets(read, [*read, color, depth, ids], color.create_view(), read[0].create_view(),
+                        depth.create_view(), ids.create_view(), group,
+                        [read[1].create_view(), read[2].create_view()])
 
     def _draw(self, rp: wgpu.GPURenderPassEncoder, main: bool, group: wgpu.GPUBindGroup,
-              offsets: list[int]) -> None:
-        """Every node's draw: with its own pipeline in the main pass, else (the shadow pass:
-        one pipeline, set already) positions only."""
+              offsets: list[int], samples: int = 1) -> None:
+        """Every node's draw: with its own pipeline (of ``samples``) in the main pass, else
+        (the shadow pass: one pipeline, set already) positions only."""
         rp.set_vertex_buffer(0, self.vertex_buffers[0])
         if main:
             rp.set_vertex_buffer(1, self.vertex_buffers[1])
         rp.set_index_buffer(self.index_buffer, "uint32")
         current = None
-        for pipeline, offset, first, count, base in self.draws:
-            if main and pipeline is not current:
-                rp.set_pipeline(pipeline)
-                current = pipeline
+        for key, offset, first, count, base in self.draws:
+            if main:
+                pipeline = self._pipeline(*key, samples)
+                if pipeline is not current:
+                    rp.set_pipeline(pipeline)
+                    current = pipeline
             rp.set_bind_group(0, group, [*offsets, offset])
             rp.draw_indexed(count, 1, first, base)
 
-    def render(self, scene: Scene, camera: Camera) -> Images:
+    def render(self, scene: Scene, camera: Camera, samples: int = 1) -> Images:
         """Draw the loaded scene (``scene`` supplies the background; its shadow maps first)
-        through ``camera`` and read back its images."""
+        through ``camera`` and read back its images; ``samples`` > 1: the main pass with that
+        many samples per pixel (MSAA, see the module's docstring; ``supported_samples``), the
+        colour resolved, depth and ids those of each pixel's sample 0."""
         w, h = camera.width, camera.height
-        self._targets(w, h)
+        t = self._targets(w, h, samples)
         dev = self.device
         dev.queue.write_buffer(self.frame_buffer, 0, pack_frame_constants(camera, self.lights, self.views))
         enc = dev.create_command_encoder()
@@ -482,17 +617,25 @@ class RenderPipelineBaseline:
         bg = np.asarray(scene.background, dtype=np.float64)
         linear = np.where(bg[:3] <= 0.04045, bg[:3] / 12.92, ((bg[:3] + 0.055) / 1.055) ** 2.4)  # the target encodes
         rp = enc.begin_render_pass(
-            color_attachments=[{"view": self.attachments[0], "clear_value": (*linear, bg[3]),
-                                "load_op": "clear", "store_op": "store"},
-                               {"view": self.attachments[2], "clear_value": (-1, 0, 0, 0),
+            color_attachments=[{"view": t.color, "resolve_target": t.resolve, "clear_value": (*linear, bg[3]),
+                                "load_op": "clear", "store_op": "store" if t.resolve is None else "discard"},
+                               {"view": t.ids, "clear_value": (-1, 0, 0, 0),
                                 "load_op": "clear", "store_op": "store"}],
-            depth_stencil_attachment={"view": self.attachments[1], "depth_clear_value": 1.0,
+            depth_stencil_attachment={"view": t.depth, "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"})
         if self.draws:
-            self._draw(rp, True, self.bind_group, [])
+            self._draw(rp, True, self.bind_group, [], samples)
         rp.end()
+        if t.pick is not None:      # sample 0 of depth and ids into the single-sample targets
+            pp = enc.begin_render_pass(color_attachments=[
+                {"view": v, "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}
+                for v in t.picked])
+            pp.set_pipeline(self._pick[1])
+            pp.set_bind_group(0, t.pick)
+            pp.draw(3)
+            pp.end()
         size = self.row_bytes * h
-        for k, tex in enumerate(self.targets):
+        for k, tex in enumerate(t.read):
             enc.copy_texture_to_buffer(
                 {"texture": tex, "mip_level": 0, "origin": (0, 0, 0)},
                 {"buffer": self.staging, "offset": k * size, "bytes_per_row": self.row_bytes,

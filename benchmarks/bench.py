@@ -8,6 +8,8 @@ shadow-map comparisons); the scenes are ``scenes.py``'s, each also with every ma
 double-sided (``-ds`` rows). Each frame of either renderer includes the readback of colour,
 depth and triangle ids into numpy arrays. Warm-up frames are excluded; the frames of the two
 renderers are interleaved so that load from other processes hits both alike.
+``--samples 4 ...`` adds anti-aliased frames to the same interleaving: wgraster's
+``render(..., samples=N)`` and the lean RP with N x MSAA, in a table of their own.
 
     python benchmarks/bench.py [--quick] [--scenes NAME ...] [--sizes WxH ...] [...]
 
@@ -34,6 +36,7 @@ from wgraster.cli import parse_size
 from wgraster.executor import HOST_TIMINGS
 from wgraster.plan import SHADOW_LABEL
 from wgraster.renderer import Renderer
+from wgraster.samples import SAMPLE_COUNTS
 from wgraster.scene import Scene
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))     # the other benchmark scripts
@@ -62,6 +65,14 @@ LEGEND = ("ratio = wgraster / lean RP; Mtri/s and Mpix/s are wgraster's; mask di
           "covered by exactly one renderer; colour diff = mean |RGB difference| (0..255) where both "
           f"cover; id diff = pixels both cover with different triangles; NAME{DOUBLE_SIDED}: every "
           "material double-sided (no culling in either renderer; none for scenes that are so already).")
+SAMPLE_CHOICES = SAMPLE_COUNTS    # --samples: wgraster's render(samples=N)
+SAMPLES_LEGEND = ("N× = N samples per pixel: wgraster's render(..., samples=N), and the lean RP's main pass "
+                  "with N× MSAA (multisampled colour resolved by the pass, multisampled depth32float and "
+                  "r32sint ids, then one full-screen pass that copies sample 0 of depth and ids into "
+                  "single-sample targets, so both read back colour, depth and ids as in the 1× frames; "
+                  "shadow maps single-sample); N× ÷ 1× = wgraster against its own 1-sample frame of the same "
+                  "run; n/a: the device takes no N-sample targets for the lean RP (lavapipe: 1 and 4 only); "
+                  "N× colour diff = mean |RGB difference| (0..255) of the two N× images over every pixel.")
 
 
 # -- measuring ---------------------------------------------------------------------------------
@@ -95,6 +106,9 @@ class Row:
     id_diff: float                  # fraction of the pixels both hit that show different triangles
     gpu_bytes: int                  # Renderer.gpu_bytes after the frames
     rss: list[int] = field(default_factory=list)  # RSS after each wgraster frame
+    wg_samples: dict[int, float] = field(default_factory=dict)        # N > 1: median ms of samples=N
+    rp_samples: dict[int, float | None] = field(default_factory=dict)  # N x MSAA (None: not on the device)
+    samples_diff: dict[int, float | None] = field(default_factory=dict)  # mean |RGB diff| of the N x images
 
     @property
     def ratio(self) -> float:
@@ -105,12 +119,18 @@ TRANSFORM_AFTER_CHANGE = "transform (scene changed)"    # per-pass column: not i
 
 
 def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, scene: Scene,
-            size: Size, frames: int, warmup: int) -> Row:
+            size: Size, frames: int, warmup: int, samples: tuple[int, ...] = ()) -> Row:
     """Median frame times of both renderers on one scene (loaded into ``baseline``) and size,
-    and their agreement."""
+    and their agreement; for each N of ``samples`` (each > 1) also wgraster's frame with
+    ``samples=N`` and the baseline's with N x MSAA (where the device takes N samples),
+    interleaved with the others frame by frame."""
     camera = framing_camera(scene, *size)
     wg_times, rp_times, rss = [], [], []
     timings: list[dict[str, float]] = []
+    msaa = [n for n in samples if n in baseline.supported_samples()]
+    wg_n: dict[int, list[float]] = {n: [] for n in samples}
+    rp_n: dict[int, list[float]] = {n: [] for n in msaa}
+    last: dict[int, tuple] = {}
     for i in range(warmup + frames):
         t0 = time.perf_counter()
         frame = renderer.render(scene, camera, outputs=OUTPUTS)
@@ -122,6 +142,17 @@ def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, sce
             rp_times.append((t2 - t1) * 1e3)
             timings.append(frame.timings)
             rss.append(rss_bytes() or 0)
+        for n in samples:       # the same method: render + readback of the same outputs
+            t0 = time.perf_counter()
+            aa = renderer.render(scene, camera, outputs=OUTPUTS, samples=n)
+            t1 = time.perf_counter()
+            aa_images = baseline.render(scene, camera, samples=n) if n in rp_n else None
+            t2 = time.perf_counter()
+            if i >= warmup:
+                wg_n[n].append((t1 - t0) * 1e3)
+                if n in rp_n:
+                    rp_n[n].append((t2 - t1) * 1e3)
+            last[n] = aa, aa_images
     hit_wg = np.isfinite(frame.depth)
     hit_rp = images.depth < 1.0
     both = hit_wg & hit_rp
@@ -138,10 +169,15 @@ def measure(renderer: Renderer, baseline: RenderPipelineBaseline, name: str, sce
     renderer.invalidate()
     moved = renderer.render(scene, camera, outputs=OUTPUTS, profile=True).timings
     passes[TRANSFORM_AFTER_CHANGE] = moved.get("transform", 0.0)
+    samples_diff = {n: None if im is None else
+                    float(np.abs(aa.color[..., :3].astype(np.int16) - im.color[..., :3].astype(np.int16)).mean())
+                    for n, (aa, im) in last.items()}
     return Row(name, size, num_triangles(scene), statistics.median(wg_times),
                statistics.median(rp_times), passes, float(hit_wg.mean()), float(np.mean(hit_wg != hit_rp)),
                float(diff[both].mean()) if both.any() else 0.0,
-               float(other.sum() / both.sum()) if both.any() else 0.0, renderer.gpu_bytes, rss)
+               float(other.sum() / both.sum()) if both.any() else 0.0, renderer.gpu_bytes, rss,
+               {n: statistics.median(t) for n, t in wg_n.items()},
+               {n: statistics.median(rp_n[n]) if n in rp_n else None for n in samples}, samples_diff)
 
 
 def shadow_cost_table(renderer: Renderer, sizes: list[Size], frames: int, warmup: int) -> str:
@@ -181,17 +217,21 @@ def variants(name: str, build: Callable[[], Scene], sides: tuple[bool, ...]):
 
 
 def run_rows(renderer: Renderer, baseline: RenderPipelineBaseline, scenes: dict[str, Callable[[], Scene]],
-             sizes: list[Size], frames: int, warmup: int, sides: tuple[bool, ...] = (False,)) -> list[Row]:
+             sizes: list[Size], frames: int, warmup: int, sides: tuple[bool, ...] = (False,),
+             samples: tuple[int, ...] = ()) -> list[Row]:
     """Measure every scene (in each of ``sides``) at every size with one wgraster renderer
-    and one baseline."""
+    and one baseline (and, for each N of ``samples``, both anti-aliased with N samples)."""
     rows = []
     for base, build in scenes.items():
         for name, scene in variants(base, build, sides):
             baseline.load(scene)
             for size in sizes:
-                row = measure(renderer, baseline, name, scene, size, frames, warmup)
+                row = measure(renderer, baseline, name, scene, size, frames, warmup, samples)
+                aa = "".join(f"; {n}x: wgraster {row.wg_samples[n]:.1f} ms, lean RP "
+                             + ("n/a" if row.rp_samples[n] is None else f"{row.rp_samples[n]:.1f} ms")
+                             for n in samples)
                 print(f"  {name} {size[0]}x{size[1]}: wgraster {row.wg_ms:.1f} ms, "
-                      f"lean RP {row.rp_ms:.1f} ms", file=sys.stderr, flush=True)
+                      f"lean RP {row.rp_ms:.1f} ms{aa}", file=sys.stderr, flush=True)
                 rows.append(row)
             baseline.release()
     return rows
@@ -221,6 +261,25 @@ def results_table(rows: list[Row]) -> str:
           f"{r.size[0] * r.size[1] / r.wg_ms / 1e3:.1f}", f"{100 * r.coverage:.1f}",
           f"{100 * r.mask_diff:.3f}",
           f"{r.color_diff:.2f}", f"{100 * r.id_diff:.3f}"] for r in rows])
+
+
+def samples_table(rows: list[Row], samples: tuple[int, ...]) -> str:
+    """The anti-aliasing table: the 1-sample frame times, then for each N of ``samples``
+    wgraster's samples=N frame, its ratio to wgraster's 1-sample frame, the lean RP's N x MSAA
+    frame, wgraster N x over lean RP N x, and how far apart the two N x images are."""
+    header = ["scene", "size", "triangles", "wgraster 1× ms", "lean RP 1× ms"]
+    for n in samples:
+        header += [f"wgraster {n}× ms", f"wgraster {n}× ÷ 1×", f"lean RP {n}× MSAA ms",
+                   f"wgraster {n}× ÷ lean RP {n}×", f"{n}× colour diff"]
+    body = []
+    for r in rows:
+        cells = [r.scene, _size(r.size), f"{r.triangles:,}", f"{r.wg_ms:.1f}", f"{r.rp_ms:.1f}"]
+        for n in samples:
+            wg, rp, diff = r.wg_samples[n], r.rp_samples[n], r.samples_diff[n]
+            cells += [f"{wg:.1f}", f"{wg / r.wg_ms:.2f}", "n/a" if rp is None else f"{rp:.1f}",
+                      "n/a" if rp is None else f"{wg / rp:.2f}", "n/a" if diff is None else f"{diff:.2f}"]
+        body.append(cells)
+    return markdown_table(header, body)
 
 
 SHADOW_PASSES = "shadow maps"     # per-pass column: every pass of every shadow view, summed
@@ -345,6 +404,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="peak Renderer.gpu_bytes and process RSS per scene")
     p.add_argument("--shadows", action="store_true",
                    help="cost of two (default 1024^2) shadow maps on a sphere-and-floor scene")
+    p.add_argument("--samples", nargs="+", type=int, choices=SAMPLE_CHOICES, default=[1], metavar="N",
+                   help="samples per pixel (1, 4, 8, 16): each N > 1 adds frames of wgraster's "
+                   "render(samples=N) and of the lean RP with N x MSAA to every row's interleaving, "
+                   "reported in a table of their own (default 1: none)")
     p.add_argument("--device", help="adapter for Renderer(device=...): cpu, gpu or a name substring")
     return p
 
@@ -370,12 +433,19 @@ def main(argv: list[str] | None = None) -> int:
     renderer = Renderer(args.device)
     baseline = RenderPipelineBaseline(baseline_device(renderer.device.adapter))
     print(machine_line(renderer))
+    samples = tuple(sorted({n for n in args.samples if n > 1}))
+    aa = f"; also with {', '.join(map(str, samples))} samples per pixel" if samples else ""
     print(f"frames: median of {frames} after {warmup} warm-up; each frame = render + readback of "
-          f"colour, depth and triangle ids{skipped}\n")
+          f"colour, depth and triangle ids{skipped}{aa}\n")
     if not args.no_table:
-        rows = run_rows(renderer, baseline, {n: SCENES[n] for n in names}, sizes, frames, warmup, sides)
+        rows = run_rows(renderer, baseline, {n: SCENES[n] for n in names}, sizes, frames, warmup, sides,
+                        samples)
         print(results_table(rows))
         print(f"\n{LEGEND}")
+        if samples:
+            print("\nAnti-aliasing (the same frames' 1× times):\n")
+            print(samples_table(rows, samples))
+            print(f"\n{SAMPLES_LEGEND}")
         print("\nPer-pass medians from Frame.timings (ms; GPU timestamps where available):\n")
         print(passes_table(rows))
         if args.memory:
@@ -387,10 +457,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.sweep:
         subdivisions = SWEEP_SUBDIVISIONS[:3] if args.quick else SWEEP_SUBDIVISIONS
         sweep = {f"ico{s}": (lambda s=s: icosphere_scene(s)) for s in subdivisions}
-        rows = run_rows(renderer, baseline, sweep, args.sizes or SWEEP_SIZES, frames, warmup)
+        rows = run_rows(renderer, baseline, sweep, args.sizes or SWEEP_SIZES, frames, warmup,
+                        samples=samples)
         print("\nSweep over icosphere subdivisions and resolutions:\n")
         print(results_table(rows))
         print(f"\n{LEGEND}")
+        if samples:
+            print("\nAnti-aliasing in the sweep:\n")
+            print(samples_table(rows, samples))
+            print(f"\n{SAMPLES_LEGEND}")
         if plot_sweep(rows, args.plot):
             print(f"\nplot written to {args.plot}")
         else:

@@ -174,3 +174,72 @@ def test_the_baseline_refuses_what_it_does_not_draw(renderer, lean):
         lean.load(scene)
     with pytest.raises(ValueError, match="'primitive-index' feature"):
         baseline.RenderPipelineBaseline(renderer.device)       # wgraster's device lacks it
+
+
+def _white_ico2() -> wr.Scene:
+    """ico2 in a reddish material (green and blue far from 255) over a white background."""
+    scene = scenes.icosphere_scene(2)
+    scene.background = (1.0, 1.0, 1.0, 1.0)
+    scene.nodes[0].material = wr.Material(color=(0.8, 0.35, 0.2))
+    return scene
+
+
+def _neighbourhood(a: np.ndarray, reduce, pad=None) -> np.ndarray:
+    """``reduce`` (np.minimum or np.maximum) of each pixel's 3x3 neighbourhood, outside the
+    image ``pad`` (None: the border pixel repeated)."""
+    p = np.pad(a, [(1, 1), (1, 1)] + [(0, 0)] * (a.ndim - 2),
+               **({"mode": "edge"} if pad is None else {"constant_values": pad}))
+    out = a.copy()
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            out = reduce(out, p[dy:dy + a.shape[0], dx:dx + a.shape[1]])
+    return out
+
+
+def test_the_msaa_baseline_is_the_one_sample_image_anti_aliased(lean):
+    """4x MSAA: a pixel that one triangle covers whole (its 3x3 neighbours' centres all in
+    that triangle) is the 1-sample frame's pixel; silhouette pixels take values between the
+    object's and the white background's; the rest differs little. Depth and ids are those of
+    each pixel's sample 0."""
+    if 4 not in lean.supported_samples():
+        pytest.skip("the device takes no 4-sample targets")
+    assert lean.supported_samples()[0] == 1
+    scene = _white_ico2()
+    camera = scenes.framing_camera(scene, 96, 72)
+    lean.load(scene)
+    try:
+        one = lean.render(scene, camera)
+        four = lean.render(scene, camera, samples=4)
+        with pytest.raises(ValueError, match="cannot draw samples=3"):
+            lean.render(scene, camera, samples=3)
+    finally:
+        lean.release()
+    c1, c4 = one.color[..., :3].astype(int), four.color[..., :3].astype(int)
+    covered = one.ids >= 0
+    # (none on the image's border, where the sphere runs out of the frame)
+    whole = covered & (_neighbourhood(one.ids, np.minimum, -2) == _neighbourhood(one.ids, np.maximum, -2))
+    assert whole.sum() > 0.3 * covered.sum()
+    assert np.array_equal(c4[whole], c1[whole])
+    assert np.array_equal(four.ids[whole], one.ids[whole])
+    # depth is sample 0's, off the pixel's centre: within the triangle's slope over half a pixel
+    slope = _neighbourhood(one.depth, np.maximum, 0.0) - _neighbourhood(one.depth, np.minimum, 1.0)
+    assert np.all(np.abs(four.depth - one.depth)[whole] <= 0.5 * slope[whole] + 1e-6)
+    assert np.array_equal(four.ids < 0, four.depth == 1.0)
+    assert np.all(four.color[..., 3] == 255)
+
+    # silhouette: pixels whose 3x3 neighbourhood holds both covered and uncovered centres
+    edge = _neighbourhood(covered, np.minimum) != _neighbourhood(covered, np.maximum)
+    # the object's colour there: the darkest and brightest covered neighbour (1-sample frame)
+    dark = _neighbourhood(np.where(covered[..., None], c1, 255), np.minimum, 255)
+    bright = _neighbourhood(np.where(covered[..., None], c1, 0), np.maximum, 0)
+    tol = 3
+    assert np.all(c4[edge] >= dark[edge] - tol)         # no darker than the object nearby
+    assert np.all(c4[covered & edge] >= c1[covered & edge] - tol)   # white mixed in, not darker
+    # the band is 3 pixels wide and the silhouette crosses about one of them (measured: 169 of
+    # 553 changed, 162 of them strictly between the object's brightest and white)
+    changed = edge & (np.abs(c4 - c1).max(-1) > tol)
+    mixed = changed & np.any((c4 > bright + tol) & (c4 < 255 - tol), axis=-1)
+    assert changed.sum() > 0.2 * edge.sum()
+    assert mixed.sum() >= 0.9 * changed.sum()
+    assert np.abs(c4 - c1)[~edge].mean() < 0.5           # off the silhouette: shared edges only
+    assert np.abs(c4 - c1).mean() < 4.0                  # measured 0.07 and 1.6
