@@ -172,8 +172,32 @@ def displacement():
     return scene, cam
 
 
+def antialiasing():
+    """Anti-aliasing: 1, 4 and 16 samples per pixel (left to right), a silhouette zoomed 4x;
+    colour resolved in linear radiance."""
+    scene = wr.Scene(background=(0.9, 0.9, 0.85, 1))
+    scene.add(BOX, material=wr.Material(color=(0.1, 0.2, 0.5), shading="flat"),
+              transform=wr.rotate_z(17) @ wr.rotate_y(25) @ wr.scale(1.6))
+    scene.add(wr.AmbientLight(intensity=0.3))
+    scene.add(wr.DirectionalLight(direction=(-0.5, -1, -0.4), intensity=0.9))
+    return scene, camera(eye=(0, 0.8, 5.0)), "samples"
+
+
+ANTIALIASING = ((1, 4, 16), (92, 64), 4)    # sample counts; crop corner (x, y); zoom
+
+
+def sample_strips(r: wr.Renderer, scene: wr.Scene, cam: wr.Camera) -> np.ndarray:
+    """The antialiasing topic's tile: a crop of the image at each sample count, zoomed, side
+    by side."""
+    counts, (x0, y0), zoom = ANTIALIASING
+    w, h = W // len(counts) // zoom, H // zoom
+    strips = [r.render(scene, cam, "color", samples=n).color[y0:y0 + h, x0:x0 + w] for n in counts]
+    tile = np.concatenate([s.repeat(zoom, 0).repeat(zoom, 1) for s in strips], 1)
+    return np.pad(tile, ((0, 0), (0, W - tile.shape[1]), (0, 0)), constant_values=255)
+
+
 TOPICS = [transforms, camera_cop_vrp, clipping, zbuffer, culling, lights, shading_modes, shadows,
-          textures, bump, normal_map, relief, displacement]
+          textures, bump, normal_map, relief, displacement, antialiasing]
 
 
 def main(out_dir: str = "gallery") -> None:
@@ -185,7 +209,9 @@ def main(out_dir: str = "gallery") -> None:
             scene, cam = spec[:2]
             frame = r.render(scene, cam, outputs=("color", "depth"))
             img = frame.color
-            if len(spec) == 3:   # show the depth buffer
+            if spec[2:] == ("samples",):
+                img = sample_strips(r, scene, cam)
+            elif spec[2:] == ("depth",):   # show the depth buffer
                 d = frame.depth
                 hit = np.isfinite(d)
                 g = np.zeros(d.shape)

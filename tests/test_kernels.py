@@ -165,9 +165,9 @@ def test_a_broken_variant_is_reported_with_its_differing_pixels(renderer, tmp_pa
     """A raster_tile that forgets the bottom strip (4 rows) of every tile: exactly those pixels
     of the quad lose their triangle."""
     source = (SHADER_DIR / "raster_tile.wgsl").read_text()
-    assert source.count("write_strip(x, y0 + 3 * STRIP, b3);") == 1
+    assert source.count("write_strip(x, y0 + 3 * STRIP, b3, base);") == 1
     broken = tmp_path / "raster_tile_broken.wgsl"
-    broken.write_text(source.replace("write_strip(x, y0 + 3 * STRIP, b3);", ""))
+    broken.write_text(source.replace("write_strip(x, y0 + 3 * STRIP, b3, base);", ""))
     scene, camera = quad_scene()
     cmp = renderer.compare(scene, camera, {"raster_tile": broken}, outputs=("color", "triangle_id"))
     rows = (np.arange(camera.height) % 16) >= 12
@@ -426,7 +426,8 @@ def test_the_pass_order_of_kernels_is_the_plans():
     in which build_plan's passes first appear."""
     from wgraster.config import ShadowMap
     from wgraster.kernels import PASS_ORDER
-    c = config(gouraud=True, generated=30, shadows=(ShadowMap(64, 0),), features=frozenset({"LOCAL_LIGHTS"}))
+    c = config(gouraud=True, generated=30, shadows=(ShadowMap(64, 0),), features=frozenset({"LOCAL_LIGHTS"}),
+               samples=4)
     assert list(dict.fromkeys(names(build_plan(c)))) == list(PASS_ORDER)
 
 
