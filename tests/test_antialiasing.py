@@ -5,6 +5,7 @@ centre, determinism and bad input."""
 
 from __future__ import annotations
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 from analytic import srgb_encode
@@ -208,3 +209,36 @@ def test_sample_layers_past_the_binding_limit_are_refused_before_any_work(render
     with pytest.raises(ValueError, match=r"16 samples per pixel at \d+x\d+ .* MiB in one buffer binding"):
         renderer.render(scene, cam, "color", samples=16)
     assert max(renderer.pool[b].size for b in renderer.pool) < side * side     # no frame-sized buffer made
+
+
+def test_batch_jobs_take_samples(renderer, tmp_path):
+    """A job's ``samples`` (Job, job file, orbit --samples) renders its colour anti-aliased,
+    its ids exactly as with one sample, and is part of the job's hash."""
+    import json
+
+    import trimesh
+
+    from wgraster import batch
+    from wgraster.cli import main
+
+    mesh = tmp_path / "box.ply"
+    trimesh.creation.box().export(mesh)
+    spec = {"azimuth": 30, "elevation": 20, "width": 48, "height": 40}
+    jobs = tmp_path / "jobs.jsonl"
+    jobs.write_text("\n".join(json.dumps({"id": f"s{n}", "scene": str(mesh), "camera": spec, "samples": n,
+                                          "outputs": ["color", "triangle_id"]}) for n in (1, 4))
+                    + "\n" + json.dumps({"id": "bad", "scene": str(mesh), "camera": spec, "samples": 3}) + "\n")
+    read, errors = batch.read_jobs(jobs)
+    assert [j.samples for j in read] == [1, 4]
+    assert len(errors) == 1 and "job bad: samples must be one of (1, 4, 8, 16)" in errors[0].error
+    assert batch.job_hash(read[0], "x", ("color",), False) != batch.job_hash(read[1], "x", ("color",), False)
+    result = wr.render_many(read, tmp_path / "out", workers=0, progress=False)
+    assert result.done == ["s1", "s4"]
+    one, four = (iio.imread(tmp_path / "out" / f"s{n}" / "color.png") for n in (1, 4))
+    assert np.array_equal(np.load(tmp_path / "out" / "s1" / "triangle_id.npy"),
+                          np.load(tmp_path / "out" / "s4" / "triangle_id.npy"))
+    assert (one != four).any(-1).sum() > 20 and len(np.unique(four[..., :3].reshape(-1, 3), axis=0)) > \
+        len(np.unique(one[..., :3].reshape(-1, 3), axis=0))
+    assert main(["orbit", str(mesh), "--out", str(tmp_path / "orbit"), "--views", "2", "--size", "48x40",
+                 "--samples", "4", "--workers", "0", "--outputs", "color"]) == 0
+    assert main(["orbit", str(mesh), "--out", str(tmp_path / "orbit2"), "--samples", "2"]) == 2

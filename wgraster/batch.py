@@ -44,6 +44,7 @@ from . import __version__
 from .camera import Camera, turn_from_y, view_direction
 from .frame import OUTPUTS, Frame, _write_atomically
 from .renderer import DEFAULT_OUTPUTS, Renderer
+from .samples import check_samples
 from .scene import AmbientLight, DirectionalLight, Scene
 
 MANIFEST = "manifest.jsonl"
@@ -123,12 +124,14 @@ class Job:
     """One view to render: ``scene`` (a file path: a mesh that ``load_scene`` reads, or a
     pickled ``Scene``; or a ``Scene`` object), ``camera`` (a ``Camera`` or a camera spec,
     ``resolve_camera``), ``outputs`` (``OUTPUTS`` names; ``None``: those ``render_many`` is
-    given) and ``id`` (the name of its folder: letters, digits, ``_``, ``.``, ``-``)."""
+    given), ``id`` (the name of its folder: letters, digits, ``_``, ``.``, ``-``) and
+    ``samples`` (anti-aliasing samples per pixel, ``Renderer.render``)."""
 
     id: str
     scene: str | os.PathLike | Scene
     camera: Camera | dict
     outputs: tuple[str, ...] | None = None
+    samples: int = 1
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not ID_PATTERN.fullmatch(self.id):
@@ -146,6 +149,10 @@ class Job:
                             f"got {type(self.camera).__name__}")
         if self.outputs is not None:
             self.outputs = _outputs(self.outputs, f"job {self.id}")
+        try:
+            self.samples = check_samples(self.samples)
+        except ValueError as exc:
+            raise ValueError(f"job {self.id}: {exc}") from None
 
 
 def _outputs(outputs: str | Iterable[str], what: str) -> tuple[str, ...]:
@@ -167,7 +174,7 @@ class JobLineError:
         return f"line {self.line}: {self.error}"
 
 
-JOB_KEYS = {"id", "scene", "camera", "outputs"}
+JOB_KEYS = {"id", "scene", "camera", "outputs", "samples"}
 
 
 def read_jobs(path: str | os.PathLike) -> tuple[list[Job], list[JobLineError]]:
@@ -203,7 +210,7 @@ def read_jobs(path: str | os.PathLike) -> tuple[list[Job], list[JobLineError]]:
                 if job_id in seen:
                     raise ValueError(f"job id {job_id!r} is already used on line {seen[job_id]}")
                 job = Job(id=job_id, scene=os.path.join(base, data["scene"]), camera=data["camera"],
-                          outputs=data.get("outputs"))
+                          outputs=data.get("outputs"), samples=data.get("samples", 1))
             except (ValueError, TypeError) as exc:
                 errors.append(JobLineError(number, str(exc)))
                 continue
@@ -294,10 +301,12 @@ def scene_digest(scene: Scene) -> str:
 
 def job_hash(job: Job, scene_id: str, outputs: tuple[str, ...], previews: bool) -> str:
     """The hash a finished job's marker holds: wgraster's version, the scene's content
-    digest, the camera (its matrices, or its spec), the outputs and whether previews are saved."""
+    digest, the camera (its matrices, or its spec), the outputs, the samples per pixel (when
+    more than one) and whether previews are saved."""
     camera = job.camera.to_dict() if isinstance(job.camera, Camera) else job.camera
+    extra = {"samples": job.samples} if job.samples != 1 else {}
     text = json.dumps({"wgraster": __version__, "scene": scene_id, "camera": camera, "outputs": list(outputs),
-                       "previews": previews},
+                       "previews": previews, **extra},
                       sort_keys=True, default=lambda v: np.asarray(v).tolist())
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -422,7 +431,7 @@ def run_tasks(tasks: list[Task], out_dir: str, device: str | None = None) -> lis
                 if unlit:
                     scene.lights[:] = camera_lights(camera, scene)
                 t0 = time.perf_counter()
-                frame = renderer.render(scene, camera, task.outputs)
+                frame = renderer.render(scene, camera, task.outputs, samples=task.job.samples)
                 render_ms = (time.perf_counter() - t0) * 1e3
             except Exception as exc:
                 results[i] = {"id": task.job.id, "status": "failed", "error": _error_text(exc)}

@@ -267,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="vertical field of view, degrees (default 45)")
     o.add_argument("--up", type=_checked(_vector(3, "up"), _nonzero), default=(0.0, 1.0, 0.0),
                    help="the axis the views turn about (default 0,1,0)")
+    o.add_argument("--samples", type=_checked(int, check_samples), default=1,
+                   help=f"anti-aliasing samples per pixel, one of {SAMPLE_COUNTS} (default 1)")
     _batch_flags(o)
     return p
 
@@ -518,7 +520,7 @@ def cmd_orbit(args) -> int:
     width, height = args.size
     jobs = [Job(f"view_{i:03d}", os.path.abspath(args.mesh),
                 {"azimuth": a, "elevation": e, "width": width, "height": height, "fov_y": args.fov,
-                 "up": list(args.up)}) for i, (a, e) in enumerate(angles)]
+                 "up": list(args.up)}, samples=args.samples) for i, (a, e) in enumerate(angles)]
     return _run_batch(args, jobs, [])
 
 
