@@ -42,8 +42,11 @@ def averaged(renderer: Renderer, scene, cameras: list[Camera]) -> np.ndarray:
     total = None
     for cam in cameras:
         lin = renderer.render(scene, cam, "color_linear").color_linear
-        total = lin.astype(np.float64) if total is None else total + lin
-    mean = np.clip(total / len(cameras), 0, 1)
+        if total is None:
+            total = lin.copy()
+        else:
+            total += lin
+    mean = np.clip(total * np.float32(1 / len(cameras)), 0, 1)
     srgb = np.where(mean[..., :3] <= 0.0031308, 12.92 * mean[..., :3], 1.055 * mean[..., :3] ** (1 / 2.4) - 0.055)
     return np.concatenate([np.floor(srgb * 255 + 0.5), np.floor(mean[..., 3:] * 255 + 0.5)], -1).astype(np.uint8)
 
