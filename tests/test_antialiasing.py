@@ -202,13 +202,20 @@ def test_unsupported_sample_counts_are_refused_naming_the_supported(renderer, ba
         renderer.render(scene, cam, samples=bad)
 
 
-def test_sample_layers_past_the_binding_limit_are_refused_before_any_work(renderer):
-    scene, _ = lit_scene()
-    side = int(np.sqrt(renderer.pool.max_binding / (8 * 16))) + 64     # 16 layers of this do not fit
-    cam = wr.Camera.look_at(eye=(0, 0, 4), target=(0, 0, 0), width=side, height=side)
-    with pytest.raises(ValueError, match=r"16 samples per pixel at \d+x\d+ .* MiB in one buffer binding"):
-        renderer.render(scene, cam, "color", samples=16)
-    assert max(renderer.pool[b].size for b in renderer.pool) < side * side     # no frame-sized buffer made
+def test_sample_layers_past_the_binding_limit_render_in_bands(renderer):
+    """16 samples of a frame whose visibility layers pass the binding limit (made small here)
+    render as bands of rows (wgraster/bands.py), with the unsplit frame's coverage."""
+    scene, cam = lit_scene()
+    whole = renderer.render(scene, cam, ("color", "coverage"), samples=16)
+    limit = renderer.pool.max_binding
+    renderer.pool.max_binding = 8 * 17 * W * 24          # 24 rows of 17 layers
+    try:
+        split = renderer.render(scene, cam, ("color", "coverage"), samples=16)
+    finally:
+        renderer.pool.max_binding = limit
+    assert split.meta["bands"] == 4 and split.coverage.shape == (H, W)
+    assert np.abs(split.coverage - whole.coverage).mean() < 0.01
+    assert np.abs(split.color.astype(int) - whole.color).mean() < 0.5
 
 
 def test_batch_jobs_take_samples(renderer, tmp_path):

@@ -12,6 +12,7 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
+from .bands import band_camera, band_rows, bands, stitch
 from .camera import Camera
 from .config import MAX_CHUNK, FrameConfig
 from .device import DeviceInfo, open_device, select_adapter
@@ -372,6 +373,18 @@ class Renderer:
             raise ValueError(f"unknown outputs {unknown}; choose from {OUTPUTS}")
         if not isinstance(scene, Scene) or not isinstance(camera, Camera):
             raise TypeError("render(scene, camera) takes a wgraster.Scene and a wgraster.Camera")
+        camera.validate()
+        probe = FrameConfig(width=camera.width, height=camera.height, vis64=self.info.vis64, num_vertices=0,
+                            num_triangles=0, samples=samples,
+                            outputs=frozenset(["out_color"] + [OUTPUT_BUFFERS[o][0] for o in outputs]))
+        rows = band_rows(camera.height, self.pool.frame_bytes(probe), self.pool.max_binding)
+        if rows < camera.height:
+            # the frame-sized buffers would pass the binding limit: bands of rows (bands.py)
+            if read:
+                raise ValueError("render(read=...): this frame is rendered in bands of rows (its frame-sized "
+                                 "buffers pass the binding limit), which have no whole buffers to read")
+            return stitch(camera, [self._render(scene, band_camera(camera, y0, n), outputs, profile, (), variants,
+                                                samples) for y0, n in bands(camera.height, rows)])
         mn = mesh_nodes(scene)
         self._upload_scene(mn)
         views = shadow_views(scene) if self._geometry.num_triangles else []

@@ -215,6 +215,12 @@ class BufferPool:
                              f"allows {self.max_binding / 2**20:.0f} MiB (use a smaller image, fewer "
                              "samples per pixel, a lower shadow resolution or fewer textures)")
 
+    def frame_bytes(self, config: FrameConfig) -> int:
+        """Bytes of the largest buffer of ``config`` that grows with its image (the visibility
+        layers, an output): what bounds the rows one pass of the pipeline can hold."""
+        return max(spec.size(config) for spec in BUFFERS.values()
+                   if spec.per_pixel and (spec.when is None or spec.when(config)))
+
     def ensure(self, name: str, size: int) -> wgpu.GPUBuffer:
         """Buffer ``name`` with at least ``size`` bytes (exactly, rounded to 16, for an exact
         one), made with its declared usage."""
