@@ -57,10 +57,8 @@ def test_zero_length_normals_are_refused():
         wr.Mesh.from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], normals=np.zeros((3, 3)))
 
 
-def test_frame_buffers_beyond_the_binding_limit_are_a_clear_error(renderer):
-    cam = wr.Camera.look_at(eye=(0, 0, 3), width=4200, height=4200)
-    with pytest.raises(ValueError, match="visibility buffer"):
-        renderer.render(wr.Scene(), cam)
+def test_shadow_maps_beyond_the_binding_limit_are_a_clear_error(renderer):
+    """(Frame-sized buffers past the limit render in bands instead: tests/test_bands.py.)"""
     scene = wr.Scene()
     scene.add(wr.Mesh.from_trimesh(trimesh.creation.box()))
     scene.add(wr.PointLight(position=(0, 3, 0), shadow=wr.Shadow(resolution=2560)))
