@@ -585,6 +585,7 @@ def point_shadow_check(renderer, ball_mesh, room_lo, room_hi, light_pos, beads, 
     return stats, problems
 
 
+@pytest.mark.slow
 def test_point_light_shadows_in_all_six_directions(renderer, ball_mesh):
     """A point light at the centre of a closed 6 x 6 x 6 room (inward double-sided walls, so
     there are receivers in every direction), a bead of radius 0.35 at distance 1.3 along each

@@ -544,7 +544,8 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
     assert floor >= 0.99, f"binary search alone shows the floor on only {floor:.1%} (it should miss)"
 
 
-@pytest.mark.parametrize("layout", RELIEF_LAYOUTS)
+@pytest.mark.parametrize("layout", ["rotated_mirrored", pytest.param("aligned", marks=pytest.mark.slow),
+                                    pytest.param("sheared", marks=pytest.mark.slow)])
 def test_relief_self_shadowing(renderer, layout):
     """A raised block (h = 1, |texel cols 38..69, rows 44..83|) on a floor, D = 0.2, lit by a
     directional light 20 degrees above the horizon from -x (shadow length D / tan 20 = 0.55)
