@@ -69,9 +69,9 @@ struct FewBlock {
 
 // words of the shade_grid buffer (background's `dispatch`): per list (pixel blocks, coherent
 // blocks, pair blocks, few blocks, and resolve's edge pixels) the grid's x, y, z and the
-// list's length. The coherent
-// list fills the coherent_blocks buffer from its start and the pair list from its end (a
-// block is on one list at most, so they never meet); shade stops at each list's length.
+// list's length. The coherent list fills the coherent_blocks buffer from its start and the
+// pair list from its end (a block is on one list at most, so they never meet); shade and
+// resolve stop at each list's length.
 const GRID_PIXELS: u32 = 0u;
 const GRID_COHERENT: u32 = 4u;
 const GRID_PAIRS: u32 = 8u;
