@@ -247,16 +247,17 @@ def build_plan(config: FrameConfig) -> list[Step]:
         "vertex_color": "vertex_color" if c.gouraud else "unused_read", **shadow_binds,
         **same("faces", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal", "uvs",
                "textures", "texels", "colors")}
-    # background's sample side: the coverage output, and the edge list for resolve
-    coverage = "out_coverage" in c.outputs
-    sampled = (layers | ({"COVERAGE"} if coverage else set()),
-               {"out_coverage": "out_coverage"} if coverage else {})
+    # background's sample side: the coverage output, and the edge list for resolve (the
+    # sample layers, after the centres')
+    coverage = frozenset({"COVERAGE"}) if "out_coverage" in c.outputs else frozenset()
     samples_bind = {"vis_samples": Bind("vis", 8 * c.sample_layer, 8 * c.sample_layer * c.samples),
                     "edge_pixels": "edge_pixels"} if many else {}
+    aligned = frozenset({"ALIGNED_BLOCKS"}) if c.width % BLOCK_W == 0 else frozenset()
     steps += [
         Clear("shade_grid"),
-        dispatch("background", out_defines | sampled[0] | ({"ALIGNED_BLOCKS"} if c.width % BLOCK_W == 0 else set()), {
-            "dispatch": "shade_grid", "vis": centre, **out_binds, **sampled[1], **samples_bind,
+        dispatch("background", out_defines | layers | coverage | aligned, {
+            "dispatch": "shade_grid", "vis": centre, **out_binds, **samples_bind,
+            **({"out_coverage": "out_coverage"} if coverage else {}),
             **same("frame", "pixel_blocks", "out_color", "coherent_blocks", "few_blocks")},
             grid=linear_grid(c.shade_blocks)),
     ]
