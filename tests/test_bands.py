@@ -24,9 +24,15 @@ def test_band_cameras_put_each_row_where_the_frame_has_it():
         np.testing.assert_allclose(row_band, row_full - y0, atol=1e-9)
         np.testing.assert_allclose(band[0] / band[3], full[0] / full[3])
     assert bands(100, 32) == [(0, 32), (32, 32), (64, 32), (96, 4)]
-    assert band_rows(100, 1000, 2000) == 100 and band_rows(100, 4000, 1000) == 16
+    assert band_rows(100, lambda rows: 10 * rows, 2000) == 100
+    assert band_rows(100, lambda rows: 40 * rows, 1000) == 16
+    # layers rounded up to 32 keys: the proportional guess for 1271 x 4000 at 4 samples (2640
+    # rows) passes 128 MiB by 512 bytes, and one step less fits
+    def layers(rows):
+        return 8 * 5 * -(-(1271 * rows) // 32) * 32
+    assert layers(2640) > 1 << 27 >= layers(2624) and band_rows(4000, layers, 1 << 27) == 2624
     with pytest.raises(ValueError, match="even 16 rows"):
-        band_rows(100, 100_000, 1000)
+        band_rows(100, lambda rows: 1000 * rows, 1000)
 
 
 @pytest.fixture

@@ -11,6 +11,8 @@ than in an unsplit frame; everything else is the frame's own.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .camera import Camera
@@ -31,13 +33,17 @@ def band_camera(camera: Camera, y0: int, rows: int) -> Camera:
                   camera.near, camera.far, orthographic=camera.orthographic)
 
 
-def band_rows(height: int, frame_bytes: int, limit: int) -> int:
-    """Rows per band so that a buffer of ``frame_bytes`` for all ``height`` rows (growing
-    with the rows) stays within ``limit``: a multiple of BAND_STEP, or the whole height
-    when it already fits. Raises ValueError when not even BAND_STEP rows fit."""
-    if frame_bytes <= limit:
+def band_rows(height: int, frame_bytes: Callable[[int], int], limit: int) -> int:
+    """Rows per band so that the largest frame-sized buffer of a band (``frame_bytes(rows)``,
+    which grows with the rows, not always in proportion: layers are rounded up) stays within
+    ``limit``: a multiple of BAND_STEP, or the whole height when it already fits. Raises
+    ValueError when not even BAND_STEP rows fit."""
+    whole = frame_bytes(height)
+    if whole <= limit:
         return height
-    rows = int(height * limit / frame_bytes) // BAND_STEP * BAND_STEP
+    rows = int(height * limit / whole) // BAND_STEP * BAND_STEP
+    while rows >= BAND_STEP and frame_bytes(rows) > limit:
+        rows -= BAND_STEP
     if rows < BAND_STEP:
         raise ValueError(f"even {BAND_STEP} rows of this image need more than {limit / 2**20:.0f} MiB in one "
                          "buffer binding; use a narrower image or fewer samples per pixel")

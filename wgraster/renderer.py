@@ -374,10 +374,14 @@ class Renderer:
         if not isinstance(scene, Scene) or not isinstance(camera, Camera):
             raise TypeError("render(scene, camera) takes a wgraster.Scene and a wgraster.Camera")
         camera.validate()
-        probe = FrameConfig(width=camera.width, height=camera.height, vis64=self.info.vis64, num_vertices=0,
-                            num_triangles=0, samples=samples,
-                            outputs=frozenset(["out_color"] + [OUTPUT_BUFFERS[o][0] for o in outputs]))
-        rows = band_rows(camera.height, self.pool.frame_bytes(probe), self.pool.max_binding)
+        buffers = frozenset(["out_color"] + [OUTPUT_BUFFERS[o][0] for o in outputs])
+
+        def frame_bytes(rows: int) -> int:
+            return self.pool.frame_bytes(FrameConfig(width=camera.width, height=rows, vis64=self.info.vis64,
+                                                     num_vertices=0, num_triangles=0, outputs=buffers,
+                                                     samples=samples))
+
+        rows = band_rows(camera.height, frame_bytes, self.pool.max_binding)
         if rows < camera.height:
             # the frame-sized buffers would pass the binding limit: bands of rows (bands.py)
             if read:
