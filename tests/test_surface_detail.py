@@ -283,7 +283,9 @@ UV_LAYOUTS = {
 }
 ORTHOGONAL_LAYOUTS = ("aligned", "rotated_mirrored")
 # the relief tests' sheared case (their longest) runs with the slow tests
-RELIEF_LAYOUTS = ["aligned", "rotated_mirrored", pytest.param("sheared", marks=pytest.mark.slow)]
+# the default run takes one uv layout of the two long relief tests; the slow run all three
+RELIEF_LAYOUTS = ["rotated_mirrored", pytest.param("aligned", marks=pytest.mark.slow),
+                  pytest.param("sheared", marks=pytest.mark.slow)]
 
 
 @pytest.mark.parametrize("shading", ["phong", "flat"])
@@ -544,8 +546,7 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
     assert floor >= 0.99, f"binary search alone shows the floor on only {floor:.1%} (it should miss)"
 
 
-@pytest.mark.parametrize("layout", ["rotated_mirrored", pytest.param("aligned", marks=pytest.mark.slow),
-                                    pytest.param("sheared", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("layout", RELIEF_LAYOUTS)
 def test_relief_self_shadowing(renderer, layout):
     """A raised block (h = 1, |texel cols 38..69, rows 44..83|) on a floor, D = 0.2, lit by a
     directional light 20 degrees above the horizon from -x (shadow length D / tan 20 = 0.55)
