@@ -65,7 +65,6 @@ LEGEND = ("ratio = wgraster / lean RP; Mtri/s and Mpix/s are wgraster's; mask di
           "covered by exactly one renderer; colour diff = mean |RGB difference| (0..255) where both "
           f"cover; id diff = pixels both cover with different triangles; NAME{DOUBLE_SIDED}: every "
           "material double-sided (no culling in either renderer; none for scenes that are so already).")
-SAMPLE_CHOICES = SAMPLE_COUNTS    # --samples: wgraster's render(samples=N)
 SAMPLES_LEGEND = ("N× = N samples per pixel: wgraster's render(..., samples=N), and the lean RP's main pass "
                   "with N× MSAA (multisampled colour resolved by the pass, multisampled depth32float and "
                   "r32sint ids, then one full-screen pass that copies sample 0 of depth and ids into "
@@ -404,7 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="peak Renderer.gpu_bytes and process RSS per scene")
     p.add_argument("--shadows", action="store_true",
                    help="cost of two (default 1024^2) shadow maps on a sphere-and-floor scene")
-    p.add_argument("--samples", nargs="+", type=int, choices=SAMPLE_CHOICES, default=[1], metavar="N",
+    p.add_argument("--samples", nargs="+", type=int, choices=SAMPLE_COUNTS, default=[1], metavar="N",
                    help="samples per pixel (1, 4, 8, 16): each N > 1 adds frames of wgraster's "
                    "render(samples=N) and of the lean RP with N x MSAA to every row's interleaving, "
                    "reported in a table of their own (default 1: none)")

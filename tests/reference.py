@@ -114,7 +114,8 @@ def _fragments(v, z, area, tid, px, py, valid):
 def rasterize(clip: np.ndarray, width: int, height: int,
               cull_back: np.ndarray | None = None, shift: tuple[int, int] = (0, 0)) -> Coverage:
     """Reference visibility of triangles given as (T, 3, 4) clip-space vertices, at the pixel
-    centres or, with ``shift`` (samples.shifts), at one anti-aliasing sample of each pixel."""
+    centres or, with ``shift`` (a sample position minus the pixel centre, samples.PATTERNS), at
+    one anti-aliasing sample of each pixel."""
     v, z, area, tid = prepare(clip, width, height, cull_back, shift)
     lo, hi = v.min(1), v.max(1)
     pmin = np.maximum((lo + 127) >> 8, 0)

@@ -66,7 +66,8 @@ def test_every_sample_layer_is_the_reference_raster_at_that_sample(renderer, n):
                            random_tris(rng, 60, -5, 100, W, H, quantum=1 / 16)])   # edges through samples
     frame = renderer.render(soup_scene(tris), ndc_camera(W, H), "triangle_id", samples=n, read=["vis"])
     got = sample_ids(frame, n)
-    for s, shift in enumerate(S.shifts(n)):
+    # layer 1 + s is the raster of vertices moved by (sample position - pixel centre)
+    for s, shift in enumerate(np.asarray(S.PATTERNS[n]) - S.CENTRE):
         ref = rasterize(clip_of(tris), W, H, shift=tuple(shift)).ids
         assert np.array_equal(got[s], ref), f"sample {s}: {(got[s] != ref).sum()} pixels differ"
     assert np.array_equal(frame.triangle_id, rasterize(clip_of(tris), W, H).ids)

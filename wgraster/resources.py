@@ -48,9 +48,10 @@ class BufferSpec:
     per_pixel: bool = False
 
 
-def _output(dtype: np.dtype, name: str) -> BufferSpec:
+def _output(dtype: np.dtype, name: str, also: Callable[[FrameConfig], bool] = lambda c: False) -> BufferSpec:
+    """An output buffer: in frames that request it, or (``also``) that need it themselves."""
     return BufferSpec(STORAGE, lambda c: c.pixels * dtype.itemsize, readback=True,
-                      when=lambda c: name in c.outputs, dtype=dtype, per_pixel=True)
+                      when=lambda c: name in c.outputs or also(c), dtype=dtype, per_pixel=True)
 
 
 def _shadows(c: FrameConfig) -> bool:
@@ -108,8 +109,7 @@ BUFFERS: dict[str, BufferSpec] = {
                       dtype=L.VEC2U, per_pixel=True),
     "out_color": _output(RGBA8, "out_color"),
     # also kept, not read back, with several samples per pixel: the centres' radiance for resolve
-    "out_linear": BufferSpec(STORAGE, lambda c: c.pixels * 16, readback=True,
-                             when=lambda c: "out_linear" in c.outputs or c.samples > 1, dtype=L.VEC4F, per_pixel=True),
+    "out_linear": _output(L.VEC4F, "out_linear", also=_many_samples),
     "out_depth": _output(L.F32, "out_depth"),
     "out_normal": _output(VEC3F, "out_normal"),
     "out_ids": _output(L.VEC2I, "out_ids"),

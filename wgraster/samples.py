@@ -47,12 +47,6 @@ def offsets(samples: int) -> np.ndarray:
     return np.asarray(PATTERNS[check_samples(samples)], dtype=np.float64) / 256.0
 
 
-def shifts(samples: int) -> np.ndarray:
-    """(samples, 2) int32: per sample, the 1/256 px that its raster layer moves the snapped
-    vertices by (subtracted), so that the pixel centres fall on the sample positions."""
-    return np.asarray(PATTERNS[check_samples(samples)], dtype=np.int32) - CENTRE
-
-
 def span(samples: int) -> tuple[int, int, int, int]:
     """The smallest and largest x and y of the pixel centre and the pattern's positions, in
     1/256 px (Frame.sample_span: which pixels a triangle's bounding box can reach)."""

@@ -83,6 +83,14 @@ fn record_large(t: RasterTri) {
     grow_for_entry(DISPATCH_BIN_COUNT, r, WG_LINEAR);
 }
 
+// The pixels (first x, y, last x, y; clipped to the image) with a sample inside the 1/256 px
+// box [lo, hi]: x*256 + o in range for an offset o of `span` (smallest x, y, largest x, y;
+// 128 everywhere: the pixel centres alone).
+fn pixel_range(lo: vec2i, hi: vec2i, span: vec4i) -> vec4i {
+    return vec4i(max((lo + vec2i(255) - span.zw) >> vec2u(8u), vec2i(0)),
+                 min((hi - span.xy) >> vec2u(8u), vec2i(frame.size) - vec2i(1)));
+}
+
 // Snap, cull, bound and route one (possibly clipped) triangle.
 fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: bool) {
     var v0 = snap(c0.xy / c0.w, frame.size);
@@ -107,14 +115,12 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
     }
     let lo = min(min(v0, v1), v2);
     let hi = max(max(v0, v1), v2);
-    // Pixels with a sample inside [lo, hi] (x*256 + o in range for an offset o of
-    // frame.sample_span; the pixel centres alone: o = 128).
-    let pmin = max((lo + vec2i(255) - frame.sample_span.zw) >> vec2u(8u), vec2i(0));
-    let pmax = min((hi - frame.sample_span.xy) >> vec2u(8u), vec2i(frame.size) - vec2i(1));
+    let bb = pixel_range(lo, hi, frame.sample_span);
+    let pmin = bb.xy;
+    let pmax = bb.zw;
     if (pmin.x > pmax.x || pmin.y > pmax.y) {
         return;
     }
-    let bb = vec4i(pmin, pmax);
     let zz = vec4f(z, 1.0 / f32(area));
     let ext = pmax - pmin;
     // The pixel bbox is clipped to the screen, so also require narrow vertices: edge32 must
@@ -129,10 +135,9 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
 #ifdef SAMPLES
         for (var l = 0u; l <= SAMPLES; l++) {
             let d = layer_shift(l);
-            let lmin = max((lo - d + vec2i(127)) >> vec2u(8u), vec2i(0));
-            let lmax = min((hi - d - vec2i(128)) >> vec2u(8u), vec2i(frame.size) - vec2i(1));
-            if (all(lmin <= lmax)) {
-                rasterize_small(v0 - d, v1 - d, v2 - d, zz, vec4i(lmin, lmax), id, l * layer_keys());
+            let lb = pixel_range(lo - d, hi - d, vec4i(128));      // the layer's pixel centres
+            if (all(lb.xy <= lb.zw)) {
+                rasterize_small(v0 - d, v1 - d, v2 - d, zz, lb, id, l * layer_keys());
             }
         }
 #else
