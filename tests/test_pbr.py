@@ -275,7 +275,7 @@ def test_emission_map_scales_emission(renderer, shading):
     np.testing.assert_allclose(right, np.broadcast_to(np.array([1.0, 0.5, 0.25]) * decoded, right.shape), rtol=1e-5)
 
 
-@pytest.mark.parametrize("shading", [PHONG_SLOW, "pbr"])
+@pytest.mark.parametrize("shading", [PHONG_SLOW, pytest.param("pbr", marks=pytest.mark.slow)])
 def test_occlusion_map_scales_the_ambient_term_by_strength(renderer, shading):
     """ao = 1 + strength (red - 1) on the ambient term; direct light is not occluded."""
     occ = _map([(255, 0, 0), (64, 255, 255)])

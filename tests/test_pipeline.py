@@ -568,7 +568,7 @@ def test_few_triangle_blocks_pick_each_pixels_own_triangle(request, which):
             assert a.tobytes() == b.tobytes(), (n, name)
 
 
-@pytest.mark.parametrize("which", ["renderer", "renderer32"])
+@pytest.mark.parametrize("which", ["renderer", pytest.param("renderer32", marks=pytest.mark.slow)])
 def test_a_relief_pixel_does_not_shadow_its_neighbour_in_a_block(request, which):
     """A block's thread shades its pixels one after another: the relief hit (and its
     self-shadowing) of a relief-mapped pixel must not carry over to the next pixel of the
