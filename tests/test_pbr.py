@@ -265,7 +265,7 @@ def test_metallic_roughness_map_is_clamped_to_one(renderer):
 PHONG_SLOW = pytest.param("phong", marks=pytest.mark.slow)
 
 
-@pytest.mark.parametrize("shading", [PHONG_SLOW, "pbr", "flat"])
+@pytest.mark.parametrize("shading", [PHONG_SLOW, pytest.param("pbr", marks=pytest.mark.slow), "flat"])
 def test_emission_map_scales_emission(renderer, shading):
     em = _map([(255, 255, 255), (128, 64, 0)], srgb=True)
     mat = wr.Material(shading=shading, color=(0, 0, 0), ks=0, emission=(1.0, 0.5, 0.25), emission_map=em)
@@ -299,7 +299,7 @@ def _bumpy_normal_map() -> wr.Texture:
     return wr.Texture(((n + 1) / 2 * 255).round().astype(np.uint8), srgb=False, filter="bilinear")
 
 
-@pytest.mark.parametrize("shading", [PHONG_SLOW, "pbr"])
+@pytest.mark.parametrize("shading", [PHONG_SLOW, pytest.param("pbr", marks=pytest.mark.slow)])
 def test_normal_scale(renderer, shading):
     """normal_scale multiplies the tangent-space x and y before normalising: 0 gives the
     unmapped surface, and a constant texel gives normalize(s x, s y, z) (x along u, y along v)."""
