@@ -24,8 +24,8 @@ from wgraster.shadows import ShadowView
 
 STRUCT_FILES = ("shared/types.wgsl", "shared/blocks.wgsl", "tessellate.wgsl")
 # families of WGSL constants (in STRUCT_FILES) whose host copy lives in layouts.py
-LAYOUT_PREFIXES = ("LIGHT_", "SHADING_", "STATUS_", "FAIL_")
-LAYOUT_NAMES = ("TILE", "CLUSTER", "MAX_LIGHTS", "NO_CONE", "NO_BOUNDS")
+LAYOUT_PREFIXES = ("LIGHT_", "SHADING_", "STATUS_", "FAIL_", "ALPHA_")
+LAYOUT_NAMES = ("TILE", "CLUSTER", "MAX_LIGHTS", "NO_CONE", "NO_BOUNDS", "LAYER_SLOTS")
 
 
 # ---- a WGSL struct parser and layout calculator ----------------------------------------------
@@ -311,7 +311,18 @@ def test_pack_materials_keeps_relief_and_displacement_apart():
     np.testing.assert_allclose(rec["detail"][:, :3], [[0.05, 0.3, 0], [0.05, 0.25, 16], [0.125, 0.05, 16]], rtol=1e-6)
     assert list(rec["shading"]) == [layouts.SHADING_PHONG, layouts.SHADING_FLAT, layouts.SHADING_PHONG]
     assert list(rec["cull_back"]) == [1, 0, 1] and list(rec["double_sided"]) == [0, 1, 0]
-    np.testing.assert_allclose(rec["lit"]["color"][0], [0.8, 0.8, 0.8, 0], rtol=1e-6)
+    np.testing.assert_allclose(rec["lit"]["color"][0], [0.8, 0.8, 0.8, 1], rtol=1e-6)   # alpha: opacity
+    assert list(rec["alpha_mode"]) == [layouts.ALPHA_OPAQUE] * 3
+
+
+def test_pack_materials_writes_opacity_and_alpha_modes():
+    mats = [wr.Material(opacity=0.25), wr.Material(opacity=0.5, alpha_mode="opaque"),
+            wr.Material(alpha_mode="mask", alpha_cutoff=0.75), wr.Material(alpha_mode="blend")]
+    rec = packing.pack_materials(mats, {}).view(layouts.Material)
+    assert list(rec["alpha_mode"]) == [layouts.ALPHA_BLEND, layouts.ALPHA_OPAQUE, layouts.ALPHA_MASK,
+                                       layouts.ALPHA_BLEND]
+    np.testing.assert_array_equal(rec["lit"]["color"][:, 3], np.float32([0.25, 0.5, 1, 1]))
+    np.testing.assert_array_equal(rec["alpha_cutoff"], np.float32([0.5, 0.5, 0.75, 0.5]))
     m = mats[0]
     m.displacement = wr.Displacement(t[2])        # set after construction: still refused
     with pytest.raises(ValueError, match="both"):

@@ -131,9 +131,9 @@ Material = struct(
     ("detail", VEC4F, 128),
     ("maps2", VEC4I, 144),
     ("occlusion_strength", F32, 160),
-    ("_pad0", U32, 164),
-    ("_pad1", U32, 168),
-    ("_pad2", U32, 172),
+    ("alpha_mode", U32, 164),
+    ("alpha_cutoff", F32, 168),
+    ("_pad0", U32, 172),
 )
 
 TextureInfo = struct(
@@ -239,7 +239,9 @@ STRUCTS: dict[str, tuple[str, np.dtype]] = {
 
 LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3      # Light.kind
 SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG, SHADING_PBR = 0, 1, 2, 3    # Material.shading (scene.SHADING_MODES)
+ALPHA_OPAQUE, ALPHA_MASK, ALPHA_BLEND = 0, 1, 2                           # Material.alpha_mode (scene.ALPHA_MODES)
 MAX_LIGHTS = 256       # non-ambient lights of a scene: the uniform array<Light, MAX_LIGHTS>
+LAYER_SLOTS = 8        # layered fragments per pixel and round (raster_layers, composite)
 MAX_SAMPLES = 16       # samples per pixel at most (samples.PATTERNS)
 TILE = 16              # tile edge in pixels
 CLUSTER = 64           # triangles per cluster (setup's workgroup size)
@@ -248,7 +250,8 @@ NO_BOUNDS = -3.0       # ... of a cluster without bounds (spans two nodes, or a 
 # words of the status buffer, and the bits of its STATUS_FLAGS word
 STATUS_FLAGS, STATUS_RECORDS, STATUS_RECORDS_MAX, STATUS_LIST_MAX = 0, 1, 2, 3
 STATUS_TILES, STATUS_NONFINITE, STATUS_CLIP, STATUS_CLIP_MAX = 4, 5, 6, 7
-STATUS_WORDS = 8
+STATUS_LAYERS_MAX = 8
+STATUS_WORDS = 9
 FAIL_RECORDS, FAIL_LIST, FAIL_CLIP = 1, 2, 4
 
 # ---- byte sizes of the buffers' elements ----------------------------------------------------

@@ -37,6 +37,7 @@ from .layouts import (
 )
 from .samples import span as sample_span
 from .scene import (
+    ALPHA_MODES,
     SHADING_MODES,
     AmbientLight,
     AreaLight,
@@ -228,6 +229,9 @@ def pack_materials(materials: list[Material], texture_index: dict[int, int]) -> 
         rec["maps"][i] = maps[:4]
         rec["maps2"][i] = maps[4] if pbr else -1, maps[5], maps[6], -1
         rec["occlusion_strength"][i] = m.occlusion_strength
+        rec["alpha_mode"][i] = ALPHA_MODES.index(m.resolved_alpha_mode)
+        rec["alpha_cutoff"][i] = m.alpha_cutoff
+        lit["color"][i, 3] = m.opacity
         relief = m.relief if m.relief is not None else Relief   # the class: its defaults
         rec["relief_map"][i] = slot(m.relief.map) if m.relief is not None else -1
         rec["displace_map"][i] = slot(m.displacement.map) if m.displacement is not None else -1

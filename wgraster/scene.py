@@ -273,6 +273,8 @@ class Mesh:
 
 Shading = Literal["flat", "gouraud", "phong", "pbr"]
 SHADING_MODES = ("flat", "gouraud", "phong", "pbr")
+AlphaMode = Literal["opaque", "mask", "blend"]
+ALPHA_MODES = ("opaque", "mask", "blend")     # glTF's names; Material.alpha_mode on the GPU is the index
 
 
 @dataclass
@@ -351,6 +353,15 @@ class Material(_Checked):
     ray-marches a height field per pixel; ``displacement`` (a ``Displacement``) instead
     tessellates the mesh and moves its vertices. A material takes one of the two at most.
     A mesh's vertex colours (``Mesh.colors``) multiply ``color`` in every mode.
+
+    Transparency (glTF's alpha modes): a surface's alpha is ``opacity`` times the alpha of
+    ``texture`` (where there is one) times the vertex colours' alpha. ``alpha_mode="opaque"``
+    ignores it; ``"mask"`` keeps the pixels whose alpha is at least ``alpha_cutoff`` as opaque
+    surface and drops the others (also in shadow maps: a cut-out casts a cut-out shadow);
+    ``"blend"`` is transparency: every blended surface in front of the nearest opaque one is
+    lit, sorted by depth per pixel and composited front to back (docs/transparency.md).
+    Blended surfaces receive shadows and cast none. ``alpha_mode=None`` (the default) means
+    ``"blend"`` when ``opacity < 1``, else ``"opaque"``.
     """
 
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
@@ -376,6 +387,16 @@ class Material(_Checked):
     occlusion_map: Texture | None = None
     occlusion_strength: float = 1.0
     normal_scale: float = 1.0
+    opacity: float = 1.0
+    alpha_mode: AlphaMode | None = None
+    alpha_cutoff: float = 0.5
+
+    @property
+    def resolved_alpha_mode(self) -> AlphaMode:
+        """``alpha_mode``, or for ``None`` ``"blend"`` when ``opacity < 1``, else ``"opaque"``."""
+        if self.alpha_mode is not None:
+            return self.alpha_mode
+        return "blend" if self.opacity < 1 else "opaque"
 
     @property
     def maps(self) -> tuple[Texture | None, ...]:
@@ -406,6 +427,9 @@ class Material(_Checked):
         self.bump_strength = _number(self.bump_strength, "bump_strength")
         if not isinstance(self.shading, str) or self.shading not in SHADING_MODES:
             raise ValueError(f"shading must be one of {SHADING_MODES}, got {self.shading!r}")
+        if len(_flat(self.color)) == 4:
+            raise ValueError(f"color is RGB; give its alpha as opacity= (with alpha_mode='blend' or 'mask'), "
+                             f"got {self.color!r}")
         self.color = _floats(self.color, "color")
         self.specular = _floats(self.specular, "specular")
         self.emission = _floats(self.emission, "emission")
@@ -417,6 +441,10 @@ class Material(_Checked):
         self.roughness = _fraction(self.roughness, "roughness")
         self.occlusion_strength = _fraction(self.occlusion_strength, "occlusion_strength")
         self.normal_scale = _number(self.normal_scale, "normal_scale")
+        self.opacity = _fraction(self.opacity, "opacity")
+        self.alpha_cutoff = _fraction(self.alpha_cutoff, "alpha_cutoff")
+        if self.alpha_mode is not None and (not isinstance(self.alpha_mode, str) or self.alpha_mode not in ALPHA_MODES):
+            raise ValueError(f"alpha_mode must be one of {ALPHA_MODES} or None, got {self.alpha_mode!r}")
 
 
 # Material's texture fields in the order of the shader's slots: Material.maps (diffuse colour,

@@ -103,10 +103,14 @@ struct Material {
     maps2: vec4i,           // textures (index or -1): metallic-roughness (PBR), emission,
                             // occlusion; w: -1
     occlusion_strength: f32,    // ao = 1 + occlusion_strength * (red - 1)
+    alpha_mode: u32,        // ALPHA_OPAQUE, ALPHA_MASK, ALPHA_BLEND (lit.color.a: opacity)
+    alpha_cutoff: f32,      // ALPHA_MASK: alpha >= cutoff is opaque, the rest is dropped
     _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
 }
+
+const ALPHA_OPAQUE: u32 = 0u;
+const ALPHA_MASK: u32 = 1u;
+const ALPHA_BLEND: u32 = 2u;
 
 // One texture: a mip chain of texels stored as texel_format says (texture.wgsl).
 struct TextureInfo {
@@ -198,10 +202,13 @@ const STATUS_TILES: u32 = 4u;        // non-empty tiles in this chunk (raster_ti
 const STATUS_NONFINITE: u32 = 5u;    // triangles skipped for NaN / inf clip coordinates
 const STATUS_CLIP: u32 = 6u;         // triangles on the clip list in this chunk (reset per chunk)
 const STATUS_CLIP_MAX: u32 = 7u;     // most clip-list entries any chunk needed
-const STATUS_WORDS: u32 = 8u;
+const STATUS_LAYERS_MAX: u32 = 8u;   // most layered fragments in front of the opaque surface
+                                     // at any pixel (composite's first round)
+const STATUS_WORDS: u32 = 9u;
 const FAIL_RECORDS: u32 = 1u;
 const FAIL_LIST: u32 = 2u;
 const FAIL_CLIP: u32 = 4u;
 
+const LAYER_SLOTS: u32 = 8u;         // layered fragments per pixel and round (raster_layers)
 const MAX_SAMPLES: u32 = 16u;       // samples per pixel at most (wgraster/samples.py)
 const TILE: u32 = 16u;               // tile edge in pixels (raster_tile: one thread per column)
