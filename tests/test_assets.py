@@ -338,12 +338,15 @@ def test_each_unsupported_feature_gets_one_warning_naming_it(tmp_path):
     assert all(str(path) in m for m in messages)
 
 
-def test_transparency_is_warned_and_rendered_opaque(tmp_path):
+def test_transparency_is_read_without_a_warning(tmp_path):
     path = tmp_path / "glass.gltf"
     quad_gltf(path, materials=[{"name": "glass", "alphaMode": "BLEND",
                                 "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.3]}}])
-    with pytest.warns(wr.AssetWarning, match="'glass' has alphaMode BLEND.*not supported yet"):
-        wr.Scene.load(path)
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        glass = wr.Scene.load(path).node("quad").material
+    assert asset_warnings(record) == []
+    assert (glass.opacity, glass.alpha_mode) == (0.3, "blend")      # tests/test_asset_alpha.py: the rest
 
 
 def test_a_required_extension_that_is_not_read_is_an_error(tmp_path):
@@ -372,14 +375,14 @@ def obj_files(tmp_path):
 
 
 def test_obj_mtl_fields(obj_files):
-    with pytest.warns(wr.AssetWarning, match="'glass' has opacity 0.4"):
-        scene = wr.Scene.load(obj_files / "scene.obj")
+    scene = wr.Scene.load(obj_files / "scene.obj")
     brick, glass = scene.node("brick").material, scene.node("glass").material
     assert (brick.shading, brick.color, brick.kd, brick.ks, brick.specular, brick.shininess) == \
         ("phong", (0.6, 0.3, 0.1), 1.0, 1.0, (0.2, 0.2, 0.2), 40.0)
     assert brick.emission == (0.1, 0.0, 0.0)
     assert brick.texture.srgb and not brick.bump_map.srgb and brick.bump_strength == 0.2
     assert glass.color == (0.2, 0.4, 0.8) and glass.ks == 0.0      # illum 1: no highlight
+    assert (glass.opacity, glass.alpha_mode, brick.opacity, brick.alpha_mode) == (0.4, "blend", 1.0, None)
 
 
 def test_obj_colour_under_a_known_light_and_ply_colours(obj_files, tmp_path, renderer):
@@ -396,8 +399,8 @@ def test_obj_colour_under_a_known_light_and_ply_colours(obj_files, tmp_path, ren
     np.testing.assert_array_equal(mesh.colors[mesh.faces], np.repeat(expected[:, None], 3, axis=1))
     assert ply.nodes[0].material.color == (1.0, 1.0, 1.0) and ply.nodes[0].material.kd == 1.0
 
-    with pytest.warns(wr.AssetWarning, match="opacity"):
-        scene = wr.Scene.load(obj_files / "scene.obj", shading="flat")
+    scene = wr.Scene.load(obj_files / "scene.obj", shading="flat")
+    scene.node("glass").material.alpha_mode = "opaque"     # its d 0.4 ignored: the pixels show Kd alone
     scene.node("brick").material.texture = None
     scene.node("brick").material.bump_map = None
     scene.add(ply.nodes[0])
@@ -429,12 +432,22 @@ def test_ply_vertex_colours_are_srgb_and_gltf_colour_0_linear(tmp_path):
         np.testing.assert_allclose(mesh.colors[:, :3], expected[src], atol=1e-6)
 
 
-def test_alpha_in_colours_is_warned(tmp_path):
+def test_alpha_in_colours_is_kept_without_a_warning(tmp_path):
+    """A PLY's RGBA bytes (sRGB colour, linear alpha k / 255) and a glb's COLOR_0 VEC4
+    (linear) keep their alpha in Mesh.colors, and load without a warning."""
     box = trimesh.creation.box()
-    box.visual.vertex_colors = [10, 20, 30, 100]
+    box.visual.vertex_colors = np.tile([[10, 20, 30, 100], [200, 100, 50, 255]], (4, 1))
     box.export(tmp_path / "a.ply")
-    with pytest.warns(wr.AssetWarning, match="alpha below 1"):
-        wr.Scene.load(tmp_path / "a.ply")
+    box.export(tmp_path / "a.glb")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ply = wr.Scene.load(tmp_path / "a.ply").nodes[0].mesh
+        glb = wr.Mesh.load(tmp_path / "a.glb")
+    rgba = box.visual.vertex_colors
+    for mesh, expected in ((ply, srgb_colors(rgba)), (glb, rgba / 255)):
+        src = [int(np.flatnonzero(np.all(box.vertices == p, axis=1))[0]) for p in mesh.positions]
+        np.testing.assert_allclose(mesh.colors, expected[src], atol=1e-6)
+        assert sorted(set(np.round(mesh.colors[:, 3], 6))) == [round(100 / 255, 6), 1.0]
 
 
 # -- Mesh.load ------------------------------------------------------------------------------------
@@ -527,5 +540,4 @@ def test_malformed_gltf_json_names_the_file(tmp_path):
 
 def test_up_axis_is_the_files_or_the_given_one(scene_glb, obj_files):
     np.testing.assert_array_equal(wr.Scene.load(scene_glb).up, (0, 1, 0))            # glTF: +y by its spec
-    with pytest.warns(wr.AssetWarning):
-        np.testing.assert_array_equal(wr.Scene.load(obj_files / "scene.obj", up=(0, 0, 1)).up, (0, 0, 1))
+    np.testing.assert_array_equal(wr.Scene.load(obj_files / "scene.obj", up=(0, 0, 1)).up, (0, 0, 1))

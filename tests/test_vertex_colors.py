@@ -5,6 +5,8 @@ colours are refused."""
 
 from __future__ import annotations
 
+import warnings
+
 import analytic as an
 import numpy as np
 import pytest
@@ -165,7 +167,8 @@ def test_mesh_stores_linear_rgba():
     assert m.colors.dtype == np.float32 and m.colors.shape == (len(v), 4)
     np.testing.assert_array_equal(m.colors[0], [0.25, 0.25, 0.25, 1.0])
     assert wr.Mesh.from_arrays(v, f).colors is None
-    with pytest.warns(UserWarning, match="alpha"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")      # alpha is kept, and rendered by mask and blend materials
         m = wr.Mesh.from_arrays(v, f, colors=np.full((len(v), 4), 0.5))
     assert m.colors[0, 3] == 0.5
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import json
 import math
 import os
@@ -322,6 +323,39 @@ def _sampler(header: dict | None, info: dict | None) -> tuple[str, str]:
     return wrap, filt
 
 
+_GLTF_ALPHA_MODES = {"OPAQUE": "opaque", "MASK": "mask", "BLEND": "blend"}
+
+
+def _gltf_alpha(base, alpha_mode, cutoff, name: str, path: str) -> dict:
+    """The Material fields ``opacity``, ``alpha_mode``, ``alpha_cutoff`` of a glTF material:
+    opacity = baseColorFactor's alpha, alpha_mode = alphaMode in lower case (set also for
+    OPAQUE, where glTF ignores alpha), alpha_cutoff = alphaCutoff (glTF's default 0.5; a MASK
+    cutoff above 1, which drops every pixel, is read as opacity 0 with cutoff 1, warned). An
+    alphaMode glTF does not define is warned about and renders opaque."""
+    opacity = base[3] if len(base) > 3 else 1.0
+    if not (_real(opacity) and 0 <= opacity <= 1):
+        raise ValueError(f"{path}: material {name!r} has a baseColorFactor alpha of {opacity!r}; glTF's is in [0, 1]")
+    if not (_real(cutoff) and cutoff >= 0):
+        raise ValueError(f"{path}: material {name!r} has alphaCutoff {cutoff!r}; glTF's is a number, at least 0")
+    mode = _GLTF_ALPHA_MODES.get(alpha_mode) if isinstance(alpha_mode, str) else None
+    if mode is None:
+        _warn(f"{path}: material {name!r} has alphaMode {alpha_mode!r}, not one of glTF's OPAQUE, MASK, BLEND: "
+              "it renders opaque")
+        mode = "opaque"
+    if cutoff > 1:     # glTF: a MASK material cut above 1 is all dropped (other modes ignore the cutoff)
+        if mode == "mask":
+            _warn(f"{path}: material {name!r} has alphaCutoff {cutoff:g}, above 1: every pixel is dropped "
+                  "(read as opacity 0, alpha_cutoff 1)")
+            opacity = 0.0
+        cutoff = 1.0
+    return {"opacity": float(opacity), "alpha_mode": mode, "alpha_cutoff": float(cutoff)}
+
+
+def _real(x) -> bool:
+    """Whether ``x`` is a real number (not a bool, a string, a list or None)."""
+    return isinstance(x, int | float | np.floating | np.integer) and not isinstance(x, bool)
+
+
 def pbr_fields(tm_material, gltf: dict | None, header: dict | None, textures: _Textures, path: str) -> dict:
     """The wgraster Material fields (shading "pbr") of a glTF metallic-roughness material:
     factors from the file's JSON ``gltf`` when given (trimesh rounds colours to bytes), else
@@ -343,15 +377,11 @@ def pbr_fields(tm_material, gltf: dict | None, header: dict | None, textures: _T
         roughness = tm_material.roughnessFactor if tm_material.roughnessFactor is not None else 1.0
         emission = np.asarray(tm_material.emissiveFactor if tm_material.emissiveFactor is not None else (0, 0, 0),
                               dtype=np.float64)
-        alpha_mode, cutoff = tm_material.alphaMode or "OPAQUE", tm_material.alphaCutoff or 0.5
+        alpha_mode = tm_material.alphaMode or "OPAQUE"
+        cutoff = tm_material.alphaCutoff if tm_material.alphaCutoff is not None else 0.5
         double_sided = bool(tm_material.doubleSided)
         infos = {}
-    if alpha_mode in ("BLEND", "MASK"):
-        extra = f" (cutoff {cutoff:g})" if alpha_mode == "MASK" else ""
-        _warn(f"{path}: material {name!r} has alphaMode {alpha_mode}{extra}: transparency is not supported yet, "
-              "it renders opaque")
-    elif len(base) > 3 and base[3] < 1:
-        _warn(f"{path}: material {name!r} has alpha {base[3]:g}: transparency is not supported yet, it renders opaque")
+    alpha = _gltf_alpha(base, alpha_mode, cutoff, name, path)
 
     def texture(slot: str, srgb: bool) -> Texture | None:
         image = getattr(tm_material, slot, None) if tm_material is not None else None
@@ -362,7 +392,7 @@ def pbr_fields(tm_material, gltf: dict | None, header: dict | None, textures: _T
         return textures.get(image, f"{path}: the {slot} of material {name!r}", srgb, *_sampler(header, infos.get(slot)))
 
     fields = {"shading": "pbr", "color": tuple(base[:3]), "metallic": float(metallic), "roughness": float(roughness),
-              "emission": tuple(emission.tolist()), "double_sided": double_sided,
+              "emission": tuple(emission.tolist()), "double_sided": double_sided, **alpha,
               "texture": texture("baseColorTexture", True),
               "metallic_roughness_map": texture("metallicRoughnessTexture", False),
               "normal_map": texture("normalTexture", False), "emission_map": texture("emissiveTexture", True),
@@ -390,11 +420,29 @@ def _mtl_map_path(tokens: list[str]) -> tuple[str, dict[str, list[str]]]:
 _MTL_READ = {"newmtl", "kd", "ka", "ks", "ns", "ke", "d", "tr", "illum", "map_kd", "map_ks", "map_bump", "bump", "ni"}
 
 
+def _mtl_opacity(kw: dict, name: str, path: str) -> float:
+    """An MTL material's opacity: ``d`` (dissolve), else 1 - ``Tr``, else 1; clamped to [0, 1].
+    ``d -halo f`` (a dissolve that depends on the view) is read as ``d f``, with a warning."""
+    key = "d" if "d" in kw else "tr" if "tr" in kw else None
+    if key is None:
+        return 1.0
+    tokens = [str(t) for t in np.atleast_1d(kw[key])]
+    if key == "d" and tokens and tokens[0].lower() == "-halo":
+        _warn(f"{path}: MTL material {name!r}: d -halo (a dissolve that depends on the view) is read as a plain d")
+        tokens = tokens[1:]
+    try:
+        value = float(tokens[0])
+    except (IndexError, ValueError):
+        raise ValueError(f"{path}: MTL material {name!r}: {key} {' '.join(tokens)!r} is not numeric") from None
+    return min(max(value if key == "d" else 1.0 - value, 0.0), 1.0)
+
+
 def phong_fields(tm_material, base_dir: str | None, path: str, textures: _Textures) -> dict:
     """The wgraster Material fields (Phong) of an OBJ/MTL material (a trimesh SimpleMaterial,
     whose ``kwargs`` keep the MTL statements as written): K_D = Kd (kd 1), K_S = Ks (ks 1),
     n = Ns, emission = Ke, texture = map_Kd, specular_map = map_Ks, bump_map = map_Bump with
-    -bm as bump_strength; Ka is not read (ambient light scales K_D by ka)."""
+    -bm as bump_strength, opacity = d (or 1 - Tr) with alpha_mode "blend" when below 1; Ka is
+    not read (ambient light scales K_D by ka)."""
     kw = {k.lower(): v for k, v in getattr(tm_material, "kwargs", {}).items()}
     name = getattr(tm_material, "name", None) or "unnamed"
 
@@ -420,12 +468,7 @@ def phong_fields(tm_material, base_dir: str | None, path: str, textures: _Textur
     specular = rgb("ks", (0.0, 0.0, 0.0) if base_dir is not None else
                    tuple((np.asarray(tm_material.specular[:3]) / 255).tolist()))
     shininess = numbers("ns", getattr(tm_material, "glossiness", None) or 32.0)
-    opacity = numbers("d", None)
-    if opacity is None and numbers("tr", None) is not None:
-        opacity = 1 - numbers("tr", 0.0)
-    if opacity is not None and opacity < 1:
-        _warn(f"{path}: MTL material {name!r} has opacity {opacity:g}: transparency is not supported yet, "
-              "it renders opaque")
+    opacity = _mtl_opacity(kw, name, path)
     illum = numbers("illum", 2)
     if illum in (0, 1):
         specular = (0.0, 0.0, 0.0)      # illum 0 and 1: no highlight
@@ -452,6 +495,8 @@ def phong_fields(tm_material, base_dir: str | None, path: str, textures: _Textur
               "specular": specular if any(specular) else (1.0, 1.0, 1.0), "shininess": float(shininess),
               "emission": rgb("ke", (0.0, 0.0, 0.0)),
               "texture": None if image is None else textures.get(image, f"{path}: map_Kd of material {name!r}", True)}
+    if opacity < 1:
+        fields.update(opacity=opacity, alpha_mode="blend")
     fields["specular_map"] = map_texture("map_ks", False)[0]
     bump, options = map_texture("map_bump" if "map_bump" in kw else "bump", False)
     if bump is not None:
@@ -485,9 +530,9 @@ def _check_obj(path: str) -> None:
 
 
 def _colors(tm_mesh, linear: bool, path: str) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """(per-vertex, per-face) linear RGB colours of a trimesh mesh (either may be None).
-    8-bit colours are sRGB unless ``linear`` (glTF's COLOR_0 is linear); alpha below 1 is
-    warned about and dropped."""
+    """(per-vertex, per-face) linear RGBA colours of a trimesh mesh (either may be None),
+    clipped to [0, 1]. 8-bit colours are sRGB unless ``linear`` (glTF's COLOR_0 is linear);
+    alpha is linear and kept (1 where the file gives none)."""
     visual = tm_mesh.visual
     kind = getattr(visual, "kind", None)
     raw, per = None, None
@@ -505,10 +550,10 @@ def _colors(tm_mesh, linear: bool, path: str) -> tuple[np.ndarray | None, np.nda
         rgba = raw.astype(np.float64) / (np.iinfo(raw.dtype).max if np.issubdtype(raw.dtype, np.integer) else 1)
         if not linear:
             rgba = srgb_colors(np.clip(rgba, 0, 1)).astype(np.float64)
-    if rgba.shape[1] == 4 and np.any(rgba[:, 3] < 1):
-        _warn(f"{path}: {per} colours with alpha below 1: transparency is not supported yet, they render opaque")
-    rgb = np.clip(rgba[:, :3], 0, 1)
-    return (rgb, None) if per == "vertex" else (None, rgb)
+    if rgba.shape[1] == 3:
+        rgba = np.column_stack([rgba, np.ones(len(rgba))])
+    rgba = np.clip(rgba, 0, 1)
+    return (rgba, None) if per == "vertex" else (None, rgba)
 
 
 def mesh_from_trimesh(tm_mesh, *, smooth: bool = True, crease_angle: float = 60.0, keep_normals: bool | None = None,
@@ -703,13 +748,43 @@ def build_scene(tm_scene, source: _Source) -> Scene:
     return scene
 
 
-def _trimesh_load(path: str):
+def _trimesh_load(path: str, header: dict | None = None):
+    """trimesh's scene of a file; a glTF file's ``header`` lets one that trimesh refuses for an
+    alphaMode glTF does not define (which ``pbr_fields`` warns about) load without it."""
     import trimesh
 
+    copy = _without_odd_alpha_modes(path, header) if header is not None else None
     try:
+        if copy is not None:
+            return trimesh.load(copy[0], file_type=copy[1], resolver=trimesh.resolvers.FilePathResolver(path),
+                                process=False, force="scene")
         return trimesh.load(path, process=False, force="scene")
     except Exception as exc:     # trimesh's decoders raise anything from KeyError to struct.error
         raise ValueError(f"could not read {path}: {type(exc).__name__}: {exc}") from exc
+
+
+def _without_odd_alpha_modes(path: str, header: dict) -> tuple[io.BytesIO, str] | None:
+    """(the file's bytes, "gltf" or "glb") with the alphaModes glTF does not define removed from
+    its JSON, or None when it has none (trimesh refuses a file with one)."""
+    def odd(m) -> bool:
+        mode = m.get("alphaMode", "OPAQUE") if isinstance(m, dict) else "OPAQUE"
+        return not (isinstance(mode, str) and mode in _GLTF_ALPHA_MODES)
+
+    materials = header.get("materials")
+    if not isinstance(materials, list) or not any(odd(m) for m in materials):
+        return None
+    fixed = {**header, "materials": [{k: v for k, v in m.items() if k != "alphaMode"} if odd(m) else m
+                                     for m in materials]}
+    text = json.dumps(fixed).encode()
+    with open(path, "rb") as f:
+        data = f.read()
+    if not (path.lower().endswith(".glb") or data[:4] == b"glTF"):
+        return io.BytesIO(text), "gltf"
+    length, chunk_len = struct.unpack_from("<I", data, 8)[0], struct.unpack_from("<I", data, 12)[0]
+    rest = data[20 + chunk_len:length]      # the binary chunk (read_gltf_json checked the layout)
+    text += b" " * (-len(text) % 4)
+    return io.BytesIO(struct.pack("<IIIII", _GLB_MAGIC, 2, 20 + len(text) + len(rest), len(text), _GLB_JSON)
+                      + text + rest), "glb"
 
 
 @contextlib.contextmanager
@@ -736,7 +811,7 @@ def load_scene(path: str | os.PathLike, *, shading: str | None = None, crease_an
             _check_gltf(header, path)
     elif suffix == ".obj":
         _check_obj(path)
-    tm_scene = _trimesh_load(path)
+    tm_scene = _trimesh_load(path, header)
     if header is not None:
         with _malformed(path):
             scene = _gltf_scene(tm_scene, header, path, shading, crease_angle)
@@ -860,7 +935,7 @@ def load_mesh(path: str | os.PathLike, *, smooth: bool = True, crease_angle: flo
     suffix = os.path.splitext(path)[1].lower()
     if suffix in GLTF_SUFFIXES:
         header = read_gltf_json(path)
-        tm = _trimesh_load(path)
+        tm = _trimesh_load(path, header)
         prims = dict(zip(tm.geometry, _gltf_primitives(header), strict=False))
         return single_mesh(tm, path, smooth=smooth, crease_angle=crease_angle, linear_colors=True,
                            keep_normals=lambda name: "NORMAL" in prims[name][1].get("attributes", {}))

@@ -42,6 +42,10 @@ class FrameConfig:
     still hold this geometry under these node transforms.
     ``samples``: samples per pixel (samples.PATTERNS); above 1 each sample is rasterized
     into its own layer of ``vis_samples`` and edge pixels are resolved from them.
+    ``layered``: the alpha modes other than opaque that some drawn material has ("mask",
+    "blend"): their triangles are rasterized by raster_layers and composited, in
+    ``layer_rounds`` rounds of LAYER_SLOTS fragments per pixel; ``aovs_nearest``: the AOVs
+    are those of the nearest surface of alpha > 0 (else the nearest opaque one).
     The capacities are those of the growable buffers (records, tile lists, clip list) and
     the triangles per setup chunk.
     """
@@ -61,6 +65,9 @@ class FrameConfig:
     single_instance: bool = False
     transform: bool = True
     samples: int = 1
+    layered: frozenset[str] = frozenset()
+    layer_rounds: int = 1
+    aovs_nearest: bool = False
     chunk_triangles: int = MAX_CHUNK
     record_capacity: int = 1 << 12
     list_capacity: int = 1 << 14

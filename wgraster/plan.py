@@ -138,13 +138,27 @@ SHADE_OUTPUTS = {"out_linear": "OUT_LINEAR", "out_depth": "OUT_DEPTH", "out_norm
                  "out_ids": "OUT_IDS"}
 
 
+# what the tile passes (raster_tile, raster_layers) read of the binning
+TILE_LISTS = same("records", "tile_offset", "tile_count", "tile_fill", "tile_wide", "tile_queue", "tile_list", "status")
+
+
+def _tile_raster(frame: Bind, vis: Bind, defines: frozenset[str], label: str) -> Dispatch:
+    """raster_tile into visibility target ``vis`` (the chunks' last pass)."""
+    layers = {"sample_positions": "sample_positions"} if any(d.startswith("SAMPLES=") for d in defines) else {}
+    return dispatch("raster_tile", defines, {"frame": frame, "vis": vis, **layers, **TILE_LISTS},
+                    indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=label + "raster_tile")
+
+
 def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[int, int]],
-            label: str, binning: frozenset[str], culling: frozenset[str], view: int) -> list[Step]:
+            label: str, binning: frozenset[str], culling: frozenset[str], view: int,
+            tile_pass: Dispatch | None = None) -> list[Step]:
     """Setup, clipping, binning and tile raster of every chunk of triangles into one
     visibility target (with SAMPLES=N in ``defines``, its N + 1 layers). Setup sizes the clip
     grid as it fills the clip list, setup and clip size the bin_count grid as they add
-    records, bin_scan sizes bin_scatter's and raster_tile's."""
+    records, bin_scan sizes bin_scatter's and raster_tile's. ``tile_pass``: the dispatch that
+    ends each chunk instead of raster_tile (raster_layers)."""
     layers = {"sample_positions": "sample_positions"} if any(d.startswith("SAMPLES=") for d in defines) else {}
+    last = tile_pass or _tile_raster(frame, vis, defines, label)
     steps: list[Step] = []
     for i, (start, count) in enumerate(chunks):
         chunk = Bind("chunk", i * CHUNK_STRIDE, 16)
@@ -186,13 +200,18 @@ def _raster(frame: Bind, vis: Bind, defines: frozenset[str], chunks: list[tuple[
                 "frame": frame, **same("records", "tile_offset", "tile_fill", "tile_list", "status",
                                        "tile_occluder", "tile_count", "tile_wide")},
                 indirect=("dispatch", 4 * DISPATCH_BIN_SCATTER), label=label + "bin_scatter"),
-            dispatch("raster_tile", defines, {
-                "frame": frame, "vis": vis, **layers,
-                **same("records", "tile_offset", "tile_count", "tile_fill", "tile_wide", "tile_queue",
-                       "tile_list", "status")},
-                indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=label + "raster_tile"),
+            last,
         ]
     return steps
+
+
+def _shading(c: FrameConfig, frame: Bind, rays: Bind, shadows: dict[str, str]) -> dict[str, Bind | str]:
+    """What shading reads (shared/shading.wgsl) in a view whose frame constants and rays are
+    ``frame`` and ``rays``, with the shadow maps of ``shadows``."""
+    return {"frame_uniform": frame, "rays_uniform": rays,
+            "vertex_color": "vertex_color" if c.gouraud else "unused_read", **shadows,
+            **same("faces", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal", "uvs",
+                   "textures", "texels", "colors")}
 
 
 def build_plan(config: FrameConfig) -> list[Step]:
@@ -206,8 +225,13 @@ def build_plan(config: FrameConfig) -> list[Step]:
     culling = frozenset() if c.cluster_culling else frozenset({"NO_CLUSTER_CULLING"})
     lighting = c.features | ({"SHADOWS"} if c.shadows else set())
     instance = frozenset({"SINGLE_INSTANCE"}) if c.single_instance else frozenset()
-    shadow_binds = same("shadow_views", "shadow_maps") if c.shadows else {
-        "shadow_views": "unused_read", "shadow_maps": "unused_read"}
+    no_shadows = {"shadow_views": "unused_read", "shadow_maps": "unused_read"}
+    shadow_binds = same("shadow_views", "shadow_maps") if c.shadows else no_shadows
+    # with mask or blend materials the visibility buffer and the shadow maps hold the opaque
+    # triangles, raster_layers the others (transparency.md); layered triangles are never
+    # occluders of a tile
+    opaque = frozenset({"OPAQUE_ONLY"}) if c.layered else frozenset()
+    layer_binning = binning | {"NO_OCCLUSION_CULLING"}
     steps: list[Step] = [Clear("vis"), Clear("status")]
     if c.shadows:
         steps.append(Clear("shadow_maps"))
@@ -224,8 +248,16 @@ def build_plan(config: FrameConfig) -> list[Step]:
         for k, sm in enumerate(c.shadows):
             frame = Bind("shadow_frames", k * FRAME_BYTES, FRAME_BYTES)
             target = Bind("shadow_maps", 4 * sm.offset, 4 * sm.resolution ** 2)
-            steps += _raster(frame, target, frozenset({"DEPTH_ONLY"}), chunks, SHADOW_LABEL,
+            steps += _raster(frame, target, frozenset({"DEPTH_ONLY"}) | opaque, chunks, SHADOW_LABEL,
                              binning, culling, k + 1)
+            if "mask" in c.layered:
+                # the cut-outs of mask materials, over the opaque casters' depths
+                rays = Bind("shadow_frames", k * FRAME_BYTES + FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)
+                cutout = dispatch("raster_layers", frozenset({"DEPTH_ONLY"}) | c.features, {
+                    "target": target, **TILE_LISTS, **_shading(c, frame, rays, no_shadows)},
+                    indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=SHADOW_LABEL + "raster_layers")
+                steps += _raster(frame, target, frozenset({"DEPTH_ONLY", "LAYERED"}), chunks, SHADOW_LABEL + "mask ",
+                                 layer_binning, culling, k + 1, cutout)
     if c.num_vertices and c.gouraud:
         steps.append(dispatch("light_vertices", frozenset(lighting), {
             **same("frame", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal",
@@ -234,19 +266,16 @@ def build_plan(config: FrameConfig) -> list[Step]:
     phases = [frozenset({"VIS64"})] if c.vis64 else [frozenset({"PHASE_DEPTH"}), frozenset({"PHASE_ID"})]
     layers = frozenset({f"SAMPLES={c.samples}"} if c.samples > 1 else ())
     for defines in phases:
-        steps += _raster(Bind("frame"), Bind("vis"), defines | layers, chunks, "", binning, culling, 0)
+        steps += _raster(Bind("frame"), Bind("vis"), defines | layers | opaque, chunks, "", binning, culling, 0)
     many = c.samples > 1
     centre = Bind("vis", 0, 8 * c.pixels)     # layer 0: the pixel centres
-    # with several samples per pixel, shade keeps the centres' linear radiance for resolve
-    written = c.outputs | ({"out_linear"} if many else set())
+    # with several samples per pixel, shade keeps the centres' linear radiance for resolve,
+    # and with layered materials, the opaque surface's for composite
+    written = c.outputs | ({"out_linear"} if many or c.layered else set())
     out_defines = frozenset(d for b, d in SHADE_OUTPUTS.items() if b in written)
     out_binds = {b: b if b in written else "unused" for b in SHADE_OUTPUTS}
-    # what shading reads (shared/shading.wgsl), for shade and resolve
-    shading = {
-        "frame_uniform": "frame", "rays_uniform": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES),
-        "vertex_color": "vertex_color" if c.gouraud else "unused_read", **shadow_binds,
-        **same("faces", "vert_instance", "instances", "materials", "lights", "world_pos", "world_normal", "uvs",
-               "textures", "texels", "colors")}
+    # what shading reads (shared/shading.wgsl), for shade, resolve and composite
+    shading = _shading(c, Bind("frame"), Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES), shadow_binds)
     # background's sample side: the coverage output, and the edge list for resolve (the
     # sample layers, after the centres')
     coverage = frozenset({"COVERAGE"}) if "out_coverage" in c.outputs else frozenset()
@@ -276,4 +305,34 @@ def build_plan(config: FrameConfig) -> list[Step]:
             "lists": "shade_grid", "vis": centre, **samples_bind, **shading,
             **same("out_color", "out_linear", "sample_positions")},
             indirect=("shade_grid", 4 * GRID_EDGES)))
+    if c.layered:
+        steps += _layers(c, phases[0], centre, layer_binning, culling, out_binds,
+                         out_defines - {"OUT_LINEAR"} | lighting | instance, shading)
+    return steps
+
+
+def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: frozenset[str],
+            culling: frozenset[str], out_binds: dict[str, str], defines: frozenset[str],
+            shading: dict[str, Bind | str]) -> list[Step]:
+    """The layered materials' rounds (transparency.md): per round, raster_layers keeps up to
+    LAYER_SLOTS fragments per pixel behind the last round's and in front of the opaque
+    surface, composite shades them and blends them over what the pixel shows. The binning of
+    a single chunk is done once and kept for every round."""
+    steps: list[Step] = [Clear("layer_count")]
+    aovs = frozenset({"AOV_NEAREST"}) if c.aovs_nearest else frozenset()
+    for r in range(c.layer_rounds):
+        first = frozenset({"FIRST_ROUND"}) if r == 0 else frozenset()
+        last = frozenset({"LAST_ROUND"}) if r == c.layer_rounds - 1 else frozenset()
+        tile = dispatch("raster_layers", first, {
+            "frame_uniform": "frame", "vis": centre, **TILE_LISTS, **same("layers", "layer_count", "layer_limit")},
+            indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label="layers raster_layers")
+        if r == 0 or len(c.chunks) > 1:
+            steps += _raster(Bind("frame"), Bind("vis"), vis_path | {"LAYERED"}, c.chunks, "layers ", binning,
+                             culling, 0, tile)
+        else:
+            steps.append(tile)
+        steps.append(dispatch("composite", defines | first | last | aovs, {
+            **shading, **out_binds, **same("out_color", "out_linear", "layers", "layer_count", "layer_limit",
+                                           "layer_accum", "status")},
+            grid=linear_grid(c.pixels), label="composite"))
     return steps

@@ -33,9 +33,11 @@ from .frame import OUTPUT_BUFFERS, OUTPUTS, Frame
 from .kernels import Comparison, Pass, apply_variants, insert_passes, prepare_buffers, release_buffers, shader_variants
 from .layouts import (
     CLIP_ENTRY_BYTES,
+    LAYER_SLOTS,
     RECORD_BYTES,
     STATUS_CLIP_MAX,
     STATUS_FLAGS,
+    STATUS_LAYERS_MAX,
     STATUS_LIST_MAX,
     STATUS_NONFINITE,
     STATUS_RECORDS_MAX,
@@ -50,6 +52,7 @@ from .shadows import ShadowView, shadow_views
 from .texture import Texture, texel_formats_define
 
 DEFAULT_OUTPUTS = ("color", "depth", "normal", "triangle_id", "instance_id")
+AOV_SURFACES = ("opaque", "nearest")     # render(aovs=): which surface the AOVs describe
 
 FORKED_MESSAGE = (
     "this process was forked from one that had opened a wgraster Renderer: the GPU device (and "
@@ -85,6 +88,11 @@ class _ProcessLock:
 
     def __exit__(self, *exc) -> None:
         self._lock.release()
+
+
+def _layered(mn: MeshNodes) -> frozenset[str]:
+    """The alpha modes other than opaque of the materials the scene draws."""
+    return frozenset(m.resolved_alpha_mode for m in mn.materials) - {"opaque"}
 
 
 class Renderer:
@@ -145,6 +153,7 @@ class Renderer:
         self.record_capacity = 1 << 12
         self.list_capacity = 1 << 14
         self.clip_capacity = 1 << 10
+        self.layer_rounds = 1       # rounds of layered fragments the last frame with any needed
         self.retries = 0            # frames re-run after an overflow (tests read this)
         self.uploads = 0            # geometry uploads (tests read this)
         self._passes: list[Pass] = []                   # custom passes, in the order added
@@ -310,7 +319,7 @@ class Renderer:
             self._texture_key = key
 
     def _config(self, scene: Scene, mn: MeshNodes, views: list[ShadowView], outputs: tuple[str, ...],
-                camera: Camera, textures: list[Texture], samples: int) -> FrameConfig:
+                camera: Camera, textures: list[Texture], samples: int, aovs: str) -> FrameConfig:
         geo = self._geometry
         mats = mn.materials
         return FrameConfig(
@@ -322,12 +331,14 @@ class Renderer:
             | material_defines(mats, geo.colors),
             generated=geo.num_generated, occlusion_culling=self.occlusion_culling,
             cluster_culling=self.cluster_culling, single_instance=len(mn.nodes) == 1,
-            transform=self._world_stale, samples=samples, chunk_triangles=self.chunk_triangles,
+            transform=self._world_stale, samples=samples,
+            layered=_layered(mn) if geo.num_triangles else frozenset(), layer_rounds=self.layer_rounds,
+            aovs_nearest=aovs == "nearest", chunk_triangles=self.chunk_triangles,
             record_capacity=self.record_capacity, list_capacity=self.list_capacity,
             clip_capacity=self.clip_capacity)
 
     def render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str] = DEFAULT_OUTPUTS,
-               profile: bool = False, *, samples: int = 1, read: Iterable[str] = (),
+               profile: bool = False, *, samples: int = 1, aovs: str = "opaque", read: Iterable[str] = (),
                variants: dict[str, str | os.PathLike | None] | None = None) -> Frame:
         """Render ``scene`` through ``camera`` and read back ``outputs`` (any of
         ``OUTPUTS``, or one name as a string; all but ``color_linear`` and ``coverage`` by
@@ -341,10 +352,11 @@ class Renderer:
         shader replacements for this frame only, over those of ``replace_shader``."""
         with self._lock:
             self._check_open()
-            return self._render(scene, camera, outputs, profile, read, variants, samples)
+            return self._render(scene, camera, outputs, profile, read, variants, samples, aovs)
 
     def render_views(self, scene: Scene, cameras: Iterable[Camera],
-                     outputs: str | Iterable[str] = DEFAULT_OUTPUTS, *, samples: int = 1) -> Iterator[Frame]:
+                     outputs: str | Iterable[str] = DEFAULT_OUTPUTS, *, samples: int = 1,
+                     aovs: str = "opaque") -> Iterator[Frame]:
         """Render ``scene`` through each of ``cameras`` in turn, yielding one ``Frame`` per
         camera, lazily (each frame's arrays are its own). The cameras are checked before the
         first frame (a ``TypeError`` names the first that is not a ``Camera``). The first frame
@@ -356,12 +368,15 @@ class Renderer:
             if not isinstance(camera, Camera):
                 raise TypeError(f"render_views: cameras[{i}] is a {type(camera).__name__}, not a wgraster.Camera")
         for camera in cameras:
-            yield self.render(scene, camera, outputs, samples=samples)
+            yield self.render(scene, camera, outputs, samples=samples, aovs=aovs)
 
     def _render(self, scene: Scene, camera: Camera, outputs: str | Iterable[str], profile: bool,
-                read: Iterable[str] = (), variants: dict | None = None, samples: int = 1) -> Frame:
+                read: Iterable[str] = (), variants: dict | None = None, samples: int = 1,
+                aovs: str = "opaque") -> Frame:
         t_start = time.perf_counter()
         samples = check_samples(samples)
+        if not isinstance(aovs, str) or aovs not in AOV_SURFACES:
+            raise ValueError(f"aovs must be one of {AOV_SURFACES}, got {aovs!r}")
         read = list(dict.fromkeys((read,) if isinstance(read, str) else read))
         shaders = dict(self._variants)
         for name, wgsl in (variants or {}).items():
@@ -376,10 +391,13 @@ class Renderer:
         camera.validate()
         buffers = frozenset(["out_color"] + [OUTPUT_BUFFERS[o][0] for o in outputs])
 
+        mn = mesh_nodes(scene)
+        layered = _layered(mn)
+
         def frame_bytes(rows: int) -> int:
             return self.pool.frame_bytes(FrameConfig(width=camera.width, height=rows, vis64=self.info.vis64,
                                                      num_vertices=0, num_triangles=0, outputs=buffers,
-                                                     samples=samples))
+                                                     samples=samples, layered=layered))
 
         rows = band_rows(camera.height, frame_bytes, self.pool.max_binding)
         if rows < camera.height:
@@ -388,13 +406,12 @@ class Renderer:
                 raise ValueError("render(read=...): this frame is rendered in bands of rows (its frame-sized "
                                  "buffers pass the binding limit), which have no whole buffers to read")
             return stitch(camera, [self._render(scene, band_camera(camera, y0, n), outputs, profile, (), variants,
-                                                samples) for y0, n in bands(camera.height, rows)])
-        mn = mesh_nodes(scene)
+                                                samples, aovs) for y0, n in bands(camera.height, rows)])
         self._upload_scene(mn)
         views = shadow_views(scene) if self._geometry.num_triangles else []
         textures = scene_textures(mn)
         while True:
-            config = self._config(scene, mn, views, outputs, camera, textures, samples)
+            config = self._config(scene, mn, views, outputs, camera, textures, samples, aovs)
             self.pool.allocate(config)
             for name, data in encode_frame(scene, camera, mn, views, textures, config, self.small_dim).items():
                 self.pool.upload(name, data)
@@ -413,14 +430,21 @@ class Renderer:
                 raise ValueError(
                     f"{status[STATUS_NONFINITE]} triangles have NaN/inf clip-space "
                     "coordinates (check transforms and camera)")
-            if status[STATUS_FLAGS] == 0:
+            # layered fragments: as many rounds as the pixel with the most needs (kept for later frames)
+            most = int(status[STATUS_LAYERS_MAX])
+            rounds = max(1, -(-most // LAYER_SLOTS)) if config.layered else config.layer_rounds
+            self.layer_rounds = rounds
+            if status[STATUS_FLAGS] == 0 and rounds <= config.layer_rounds:
                 break
-            self._grow(int(status[STATUS_RECORDS_MAX]), int(status[STATUS_LIST_MAX]), int(status[STATUS_CLIP_MAX]))
+            if status[STATUS_FLAGS]:
+                self._grow(int(status[STATUS_RECORDS_MAX]), int(status[STATUS_LIST_MAX]),
+                           int(status[STATUS_CLIP_MAX]))
         timings[TOTAL] = (time.perf_counter() - t_start) * 1e3
         self._image = (camera.height, camera.width)
         frame = Frame.from_buffers(camera, outputs, data, timings, meta={
             "device": self.info.name, "visibility_path": self.info.visibility_path,
-            "width": camera.width, "height": camera.height, "samples": samples})
+            "width": camera.width, "height": camera.height, "samples": samples,
+            "layer_rounds": config.layer_rounds if config.layered else 0})
         frame.buffers = {b: self.pool.typed(b, data[b], self._image) for b in read}
         return frame
 

@@ -62,6 +62,10 @@ def _many_samples(c: FrameConfig) -> bool:
     return c.samples > 1
 
 
+def _layered(c: FrameConfig) -> bool:
+    return bool(c.layered)
+
+
 def _tiles(c: FrameConfig) -> int:
     return c.max_tiles * 4
 
@@ -108,14 +112,22 @@ BUFFERS: dict[str, BufferSpec] = {
     "vis": BufferSpec(STORAGE, lambda c: 8 * (c.pixels if c.samples == 1 else c.sample_layer * (c.samples + 1)),
                       dtype=L.VEC2U, per_pixel=True),
     "out_color": _output(RGBA8, "out_color"),
-    # also kept, not read back, with several samples per pixel: the centres' radiance for resolve
-    "out_linear": _output(L.VEC4F, "out_linear", also=_many_samples),
+    # also kept, not read back, with several samples per pixel (the centres' radiance for
+    # resolve) and with layered materials (the opaque surface's, for composite)
+    "out_linear": _output(L.VEC4F, "out_linear", also=lambda c: _many_samples(c) or _layered(c)),
     "out_depth": _output(L.F32, "out_depth"),
     "out_normal": _output(VEC3F, "out_normal"),
     "out_ids": _output(L.VEC2I, "out_ids"),
     "out_coverage": _output(L.F32, "out_coverage"),
     # several samples per pixel: the pixels background lists for resolve
     "edge_pixels": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_many_samples),
+    # layered materials (raster_layers, composite): per pixel LAYER_SLOTS keys of the round, the
+    # count of fragments the round found, the limit of the next round (~key), and C, A so far
+    "layers": BufferSpec(STORAGE, lambda c: 8 * L.LAYER_SLOTS * c.pixels, when=_layered,
+                         dtype=np.dtype((L.VEC2U, (L.LAYER_SLOTS,))), per_pixel=True),
+    "layer_count": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_layered, per_pixel=True),
+    "layer_limit": BufferSpec(STORAGE, lambda c: 8 * c.pixels, when=_layered, dtype=L.VEC2U, per_pixel=True),
+    "layer_accum": BufferSpec(STORAGE, lambda c: 16 * c.pixels, when=_layered, dtype=L.VEC4F, per_pixel=True),
     "tile_count": BufferSpec(STORAGE, _tiles),
     "tile_fill": BufferSpec(STORAGE, _tiles),
     "tile_wide": BufferSpec(STORAGE, _tiles),
@@ -153,6 +165,7 @@ _CHECKED = {"vis": "a {w}x{h} visibility buffer", "out_color": "the color output
             "out_linear": "the linear output at {w}x{h}", "out_depth": "the depth output at {w}x{h}",
             "out_normal": "the normal output at {w}x{h}", "out_ids": "the ids output at {w}x{h}",
             "out_coverage": "the coverage output at {w}x{h}",
+            "layers": "the transparent layers' slots at {w}x{h}",
             "vertex_color": "Gouraud vertex colours", "shadow_maps": "shadow maps"}
 
 _LAYERS = "{n} samples per pixel at {w}x{h} (visibility layers of 8 bytes a pixel for the centres and each sample)"

@@ -6,7 +6,6 @@ import itertools
 import math
 import numbers
 import os
-import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Literal
@@ -186,9 +185,6 @@ def _linear_colors(colors: ArrayLike, num_vertices: int) -> np.ndarray:
     out = np.ones((num_vertices, 4), np.float32)
     out[:, :c.shape[1]] = c
     _check_colors(out, num_vertices)
-    if c.shape[1] == 4 and np.any(out[:, 3] < 1):
-        warnings.warn("mesh colors: alpha below 1 is kept in Mesh.colors but not rendered "
-                      "(wgraster draws opaque surfaces)", stacklevel=3)
     return out
 
 
@@ -227,7 +223,7 @@ class Mesh:
         (averaged face normals when omitted), optional (N, 2) texture coordinates and optional
         (N, 3) or (N, 4) vertex colours: linear RGB(A) floats in [0, 1], as glTF's COLOR_0,
         which multiply the material's colour (``srgb_colors`` converts 8-bit sRGB ones; alpha
-        is stored, not rendered)."""
+        is rendered by "mask" and "blend" materials, ignored by opaque ones)."""
         p = np.asarray(positions, dtype=np.float64)
         _check_positions(p)
         f = np.asarray(faces)

@@ -44,6 +44,9 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
         return;
     }
     let tri = triangle_input(t);
+    if (!tri.drawn) {
+        return;
+    }
     let f = tri.f;
     let c0 = to_clip(world_pos[f.x].xyz);
     let c1 = to_clip(world_pos[f.y].xyz);

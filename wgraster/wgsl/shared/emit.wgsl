@@ -4,26 +4,45 @@
 // record (bump-allocated, overflow flagged) for bin_count, bin_scatter and raster_tile. With
 // SAMPLES, a small triangle is rasterized into every layer of the visibility buffer, and a
 // record's bbox holds the pixels any of whose samples it can cover.
+// Which triangles a raster draws, by their material's alpha mode (only in frames that have
+// mask or blend materials): OPAQUE_ONLY the opaque ones (the visibility buffer and the shadow
+// maps); LAYERED the others for raster_layers: mask and blend ones in the camera's view,
+// mask ones alone in shadow maps (DEPTH_ONLY; blended surfaces cast no shadow). LAYERED
+// triangles all get records: raster_layers, not the small-triangle path, rasterizes them.
 // Needs `frame`, `faces`, `vert_instance`, `instances`, `materials`, `records`, `status`,
 // `dispatch` (indirect grids, atomic; grids.wgsl) and the visibility buffer (vis.wgsl).
 
-// A triangle's vertex indices and how its instance wants it culled.
+// A triangle's vertex indices, how its instance wants it culled, and whether this raster
+// draws it at all.
 struct TriangleInput {
     f: vec3u,
     cull_back: bool,
     mirrored: bool,
+    drawn: bool,
 }
 
 fn triangle_input(t: u32) -> TriangleInput {
     let f = vec3u(faces[3u * t], faces[3u * t + 1u], faces[3u * t + 2u]);
     let inst = vert_instance[f.x];
+    let mi = instances[inst].material;
 #ifdef DEPTH_ONLY
     // Shadow maps draw both sides: the surface nearest the light, front or back, occludes.
     let cull_back = false;
 #else
-    let cull_back = materials[instances[inst].material].cull_back != 0u;
+    let cull_back = materials[mi].cull_back != 0u;
 #endif
-    return TriangleInput(f, cull_back, instances[inst].mirrored != 0u);
+    var drawn = true;
+#ifdef OPAQUE_ONLY
+    drawn = materials[mi].alpha_mode == ALPHA_OPAQUE;
+#endif
+#ifdef LAYERED
+#ifdef DEPTH_ONLY
+    drawn = materials[mi].alpha_mode == ALPHA_MASK;
+#else
+    drawn = materials[mi].alpha_mode != ALPHA_OPAQUE;
+#endif
+#endif
+    return TriangleInput(f, cull_back, instances[inst].mirrored != 0u, drawn);
 }
 
 // One thread walks the pixel bbox of a small (narrow) triangle with 32-bit edge functions,
@@ -131,7 +150,12 @@ fn emit(c0: vec4f, c1: vec4f, c2: vec4f, id: u32, cull_back: bool, mirrored: boo
 #else
     let narrow = max(hi.x - lo.x, hi.y - lo.y) <= NARROW_EXTENT;
 #endif
-    if (ext.x < frame.small_dim && ext.y < frame.small_dim && narrow) {
+#ifdef LAYERED
+    let small = false;
+#else
+    let small = ext.x < frame.small_dim && ext.y < frame.small_dim && narrow;
+#endif
+    if (small) {
 #ifdef SAMPLES
         for (var l = 0u; l <= SAMPLES; l++) {
             let d = layer_shift(l);

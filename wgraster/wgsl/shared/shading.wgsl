@@ -136,11 +136,59 @@ fn load_triangle(tri: u32) -> Tri {
 
 // The radiance leaving triangle t towards the camera where the view ray through NDC point
 // ndc meets its plane (a point off the triangle extrapolates its attributes), with that
-// point and the shading normal there.
+// point, the shading normal and the surface's alpha there (opacity x the colour texture's
+// alpha x the vertex colours' alpha; what mask and blend materials use).
 struct Shaded {
     radiance: vec3f,
     pos: vec3f,
     n: vec3f,
+    alpha: f32,
+}
+
+// Texture coordinates at barycentrics b of triangle t, and their derivatives one pixel to the
+// right and down (from the exact barycentrics at the neighbouring pixel centres: the mip level).
+struct UvAt {
+    uv: vec2f,
+    dx: vec2f,
+    dy: vec2f,
+    t0: vec2f,
+    t1: vec2f,
+    t2: vec2f,
+}
+
+fn uv_at(t: Tri, b: vec3f, ndc: vec2f) -> UvAt {
+    let t0 = uvs[t.fm.x];
+    let t1 = uvs[t.fm.y];
+    let t2 = uvs[t.fm.z];
+    let uv = b.x * t0 + b.y * t1 + b.z * t2;
+    let bx = ray_hit(t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
+    let by = ray_hit(t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
+    return UvAt(uv, bx.x * t0 + bx.y * t1 + bx.z * t2 - uv, by.x * t0 + by.y * t1 + by.z * t2 - uv, t0, t1, t2);
+}
+
+// The vertex colours' alpha at barycentrics b (their mean for flat shading, as their colour).
+fn vertex_alpha(t: Tri, b: vec3f) -> f32 {
+#ifdef VERTEX_COLORS
+    let w = select(b, vec3f(1.0 / 3.0), t.shading == SHADING_FLAT);
+    return w.x * colors[t.fm.x].a + w.y * colors[t.fm.y].a + w.z * colors[t.fm.z].a;
+#else
+    return 1.0;
+#endif
+}
+
+// Triangle t's alpha where the view ray through ndc meets it, without shading it (the
+// cut-outs of mask materials in shadow maps): shade_surface's alpha.
+fn surface_alpha(t: Tri, ndc: vec2f) -> f32 {
+    let b = ray_hit(t, ndc).b;
+    var alpha = t.lit.color.a * vertex_alpha(t, b);
+#ifdef DETAIL
+    let m = materials[t.mi];
+    if (m.maps.x >= 0) {
+        let u = uv_at(t, b, ndc);
+        alpha = alpha * sample_texture(m.maps.x, u.uv, u.dx, u.dy).a;
+    }
+#endif
+    return alpha;
 }
 
 fn shade_surface(t: Tri, ndc: vec2f) -> Shaded {
@@ -173,18 +221,15 @@ fn shade_surface(t: Tri, ndc: vec2f) -> Shaded {
     let vc = w.x * colors[t.fm.x].rgb + w.y * colors[t.fm.y].rgb + w.z * colors[t.fm.z].rgb;
     lit.color = vec4f(lit.color.rgb * vc, lit.color.a);
 #endif
+    lit.color.a = lit.color.a * vertex_alpha(t, b);
 #ifdef DETAIL
     let m = materials[t.mi];
     if (any(m.maps >= vec4i(0)) || m.relief_map >= 0 || any(m.maps2 >= vec4i(0))) {
-        let t0 = uvs[t.fm.x];
-        let t1 = uvs[t.fm.y];
-        let t2 = uvs[t.fm.z];
-        let uv0 = b.x * t0 + b.y * t1 + b.z * t2;
-        let bx = ray_hit(t, ndc + vec2f(2.0 / f32(frame.size.x), 0.0)).b;
-        let by = ray_hit(t, ndc - vec2f(0.0, 2.0 / f32(frame.size.y))).b;
-        let duvdx = bx.x * t0 + bx.y * t1 + bx.z * t2 - uv0;
-        let duvdy = by.x * t0 + by.y * t1 + by.z * t2 - uv0;
-        let tf = tangent_frame(p0, p1, p2, t0, t1, t2);
+        let u = uv_at(t, b, ndc);
+        let uv0 = u.uv;
+        let duvdx = u.dx;
+        let duvdy = u.dy;
+        let tf = tangent_frame(p0, p1, p2, u.t0, u.t1, u.t2);
         var uv = uv0;
         if (m.relief_map >= 0 && tf.ok) {
             relief = relief_intersect(m, uv0, n, view_dir(pos), tf);
@@ -192,7 +237,7 @@ fn shade_surface(t: Tri, ndc: vec2f) -> Shaded {
             n = bump_normal(m.relief_map, m.detail.y, uv, n, tf);
         }
         if (m.maps.x >= 0) {
-            lit.color = vec4f(lit.color.rgb * sample_texture(m.maps.x, uv, duvdx, duvdy).rgb, 1.0);
+            lit.color = lit.color * sample_texture(m.maps.x, uv, duvdx, duvdy);
         }
         if (m.maps.y >= 0) {
             lit.ks = lit.ks * sample_texture(m.maps.y, uv, duvdx, duvdy).r;
@@ -223,7 +268,7 @@ fn shade_surface(t: Tri, ndc: vec2f) -> Shaded {
         radiance = b.x * vertex_color[2u * f.x + side].rgb + b.y * vertex_color[2u * f.y + side].rgb +
                    b.z * vertex_color[2u * f.z + side].rgb;
     }
-    return Shaded(radiance, pos, n);
+    return Shaded(radiance, pos, n, lit.color.a);
 }
 
 // NDC of the point at pixel coordinates q (pixel (x, y) spans [x, x + 1) x [y, y + 1), y down).
