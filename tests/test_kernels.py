@@ -427,7 +427,7 @@ def test_the_pass_order_of_kernels_is_the_plans():
     from wgraster.config import ShadowMap
     from wgraster.kernels import PASS_ORDER
     c = config(gouraud=True, generated=30, shadows=(ShadowMap(64, 0),), features=frozenset({"LOCAL_LIGHTS"}),
-               samples=4)
+               samples=4, layered=frozenset({"mask", "blend"}))
     assert list(dict.fromkeys(names(build_plan(c)))) == list(PASS_ORDER)
 
 

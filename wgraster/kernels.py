@@ -44,8 +44,10 @@ GRIDS = ("pixels", "tiles", "triangles", "vertices")       # also the counts of 
 # The built-in passes in plan order (shadow views' raster passes prefixed SHADOW_LABEL):
 # where a pass anchored to one that a frame leaves out goes.
 RASTER_PASSES = ("cull_clusters", "setup", "clip", "bin_count", "bin_scan", "bin_scatter", "raster_tile")
-PASS_ORDER = ("tessellate", "transform", *(SHADOW_LABEL + p for p in RASTER_PASSES), "light_vertices",
-              *RASTER_PASSES, "background", "shade", "resolve")
+LAYER_PASSES = (*RASTER_PASSES[:-1], "raster_layers")     # the chunks' passes for mask and blend materials
+PASS_ORDER = ("tessellate", "transform", *(SHADOW_LABEL + p for p in RASTER_PASSES),
+              *(SHADOW_LABEL + "mask " + p for p in LAYER_PASSES), "light_vertices",
+              *RASTER_PASSES, "background", "shade", "resolve", *("layers " + p for p in LAYER_PASSES), "composite")
 # Variables bound to part of a buffer without naming it.
 ALIASES = {"rays": Bind("frame", FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)}
 # Why a buffer of BUFFERS can be missing from a frame.

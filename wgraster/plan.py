@@ -255,7 +255,7 @@ def build_plan(config: FrameConfig) -> list[Step]:
                 rays = Bind("shadow_frames", k * FRAME_BYTES + FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)
                 cutout = dispatch("raster_layers", frozenset({"DEPTH_ONLY"}) | c.features, {
                     "target": target, **TILE_LISTS, **_shading(c, frame, rays, no_shadows)},
-                    indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=SHADOW_LABEL + "raster_layers")
+                    indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=SHADOW_LABEL + "mask raster_layers")
                 steps += _raster(frame, target, frozenset({"DEPTH_ONLY", "LAYERED"}), chunks, SHADOW_LABEL + "mask ",
                                  layer_binning, culling, k + 1, cutout)
     if c.num_vertices and c.gouraud:
