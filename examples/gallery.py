@@ -183,6 +183,21 @@ def antialiasing():
     return scene, camera(eye=(0, 0.8, 5.0)), "samples"
 
 
+def transparency():
+    """Transparency: coloured glass panes at angles over a checkerboard, crossing each other;
+    every layer sorted per pixel and composited front to back (exact, order-independent)."""
+    scene, cam = textured_quad(wr.Material(texture=wr.Texture(checker(256, 32)), ks=0.1), tilt=-90)
+    scene.nodes[0].transform = wr.translate(0, -0.6, 0) @ wr.rotate_x(-90) @ wr.scale(2.2)
+    pane = wr.Mesh.from_arrays([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]])
+    panes = (((0.9, 0.15, 0.1), 0.45, -0.75, 30), ((0.1, 0.5, 0.95), 0.4, -0.1, -35),
+             ((0.2, 0.85, 0.3), 0.5, 0.55, 40), ((0.95, 0.8, 0.1), 0.35, 0.95, -20))
+    for color, opacity, x, angle in panes:
+        scene.add(pane, material=wr.Material(color=color, opacity=opacity, ks=0.6, shininess=64, double_sided=True),
+                  transform=wr.translate(x, 0.15, 0) @ wr.rotate_y(angle) @ wr.scale(0.75, 0.7, 1))
+    scene.lights[1].shadow = wr.Shadow(resolution=1024)
+    return scene, cam
+
+
 ANTIALIASING = ((1, 4, 16), (92, 64), 4)    # sample counts; crop corner (x, y); zoom
 
 
@@ -197,7 +212,7 @@ def sample_strips(r: wr.Renderer, scene: wr.Scene, cam: wr.Camera) -> np.ndarray
 
 
 TOPICS = [transforms, camera_cop_vrp, clipping, zbuffer, culling, lights, shading_modes, shadows,
-          textures, bump, normal_map, relief, displacement, antialiasing]
+          textures, bump, normal_map, relief, displacement, antialiasing, transparency]
 
 
 def main(out_dir: str = "gallery") -> None:

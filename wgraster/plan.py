@@ -254,7 +254,7 @@ def build_plan(config: FrameConfig) -> list[Step]:
                 # the cut-outs of mask materials, over the opaque casters' depths
                 rays = Bind("shadow_frames", k * FRAME_BYTES + FRAME_RAYS_OFFSET, VIEW_RAYS_BYTES)
                 cutout = dispatch("raster_layers", frozenset({"DEPTH_ONLY"}) | c.features, {
-                    "target": target, **TILE_LISTS, **_shading(c, frame, rays, no_shadows)},
+                    "depth_target": target, **TILE_LISTS, **_shading(c, frame, rays, no_shadows)},
                     indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label=SHADOW_LABEL + "mask raster_layers")
                 steps += _raster(frame, target, frozenset({"DEPTH_ONLY", "LAYERED"}), chunks, SHADOW_LABEL + "mask ",
                                  layer_binning, culling, k + 1, cutout)
@@ -322,7 +322,6 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
     aovs = frozenset({"AOV_NEAREST"}) if c.aovs_nearest else frozenset()
     for r in range(c.layer_rounds):
         first = frozenset({"FIRST_ROUND"}) if r == 0 else frozenset()
-        last = frozenset({"LAST_ROUND"}) if r == c.layer_rounds - 1 else frozenset()
         tile = dispatch("raster_layers", first, {
             "frame_uniform": "frame", "vis": centre, **TILE_LISTS, **same("layers", "layer_count", "layer_limit")},
             indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label="layers raster_layers")
@@ -331,7 +330,7 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
                              culling, 0, tile)
         else:
             steps.append(tile)
-        steps.append(dispatch("composite", defines | first | last | aovs, {
+        steps.append(dispatch("composite", defines | first | aovs, {
             **shading, **out_binds, **same("out_color", "out_linear", "layers", "layer_count", "layer_limit",
                                            "layer_accum", "status")},
             grid=linear_grid(c.pixels), label="composite"))

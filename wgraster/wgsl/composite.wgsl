@@ -13,8 +13,8 @@
 // Reads: what shared/shading.wgsl declares, layers, layer_count, layer_accum (C, A of the
 //        earlier rounds; FIRST_ROUND: none), out_linear (the opaque surface).
 // Writes: out_color; layer_accum, layer_limit, layer_count (back to 0); the AOVs as above;
-//         LAST_ROUND: out_linear (the composited colour); FIRST_ROUND: status
-//         (STATUS_LAYERS_MAX: the most fragments at a pixel, which sizes the rounds).
+//         out_linear (the composited colour) once the pixel is complete; FIRST_ROUND:
+//         status (STATUS_LAYERS_MAX: the most fragments at a pixel, which sizes the rounds).
 #import types
 #import dispatch
 #import shading
@@ -50,9 +50,7 @@ fn composite_pixel(p: u32) -> u32 {
     let count = layer_count[p];
     if (count == 0u) {
 #ifdef FIRST_ROUND
-#ifndef LAST_ROUND
         layer_limit[p] = vec2u(0xffffffffu);    // no fragment at all: done
-#endif
 #endif
         return 0u;
     }
@@ -95,9 +93,9 @@ fn composite_pixel(p: u32) -> u32 {
     let total = acc.a + (1.0 - acc.a) * o.a;
     let c = (acc.rgb + (1.0 - acc.a) * o.a * o.rgb) / max(total, 1e-30);
     out_color[p] = pack4x8unorm(vec4f(linear_to_srgb(c), total));
-#ifdef LAST_ROUND
-    out_linear[p] = vec4f(c, total);
-#endif
+    if (!more) {
+        out_linear[p] = vec4f(c, total);    // the pixel is complete: no later round reads it
+    }
     return count;
 }
 

@@ -18,7 +18,7 @@
 // alpha (shared/shading.wgsl's surface_alpha, through the shadow view's rays) is at least
 // its material's cutoff, over what the opaque casters left in the map.
 // Reads: what shared/shading.wgsl declares, the tile lists as above.
-// Writes: target (the view's shadow map).
+// Writes: depth_target (the view's shadow map).
 #import types
 #import dispatch
 #import fixed
@@ -38,7 +38,7 @@ var<private> frame: Frame;
 @group(0) @binding(30) var<storage, read> tile_list: array<u32>;
 @group(0) @binding(31) var<storage, read> status: array<u32>;
 #ifdef DEPTH_ONLY
-@group(0) @binding(32) var<storage, read_write> target: array<u32>;
+@group(0) @binding(32) var<storage, read_write> depth_target: array<u32>;
 #else
 @group(0) @binding(32) var<storage, read> vis: array<u32>;
 @group(0) @binding(33) var<storage, read_write> layers: array<vec2u>;
@@ -141,7 +141,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     let first = tile_offset[tile];
     let end = first + tile_count[tile];
 #ifdef DEPTH_ONLY
-    var nearest = target[p];
+    var nearest = depth_target[p];
     let ndc = pixel_ndc(vec2f(f32(x), f32(y)) + 0.5);
     for (var j = first; j < first + tile_fill[tile]; j++) {
         nearest = cutout(records[tile_list[j]], x, y, ndc, nearest);
@@ -149,7 +149,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     for (var j = end - tile_wide[tile]; j < end; j++) {
         nearest = cutout(records[tile_list[j]], x, y, ndc, nearest);
     }
-    target[p] = nearest;
+    depth_target[p] = nearest;
 #else
     let opaque = vis[2u * p + 1u];          // ~depth of the opaque surface (0: background)
 #ifdef FIRST_ROUND
