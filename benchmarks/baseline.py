@@ -27,6 +27,24 @@ frame, at the cost of that pass and no second geometry pass. (Sample 0 of the st
 is not the pixel's centre, so along silhouettes and shared edges its depth, coverage and ids may
 differ from the 1-sample frame's.) The shadow maps stay single-sample. ``supported_samples``
 says which counts the device takes (lavapipe: 1 and 4).
+
+Transparency (materials whose ``resolved_alpha_mode`` is ``"blend"``), as a speed-minded user
+draws it: after every opaque draw, with a pipeline variant whose colour target blends
+``src-alpha, one-minus-src-alpha`` (alpha: ``one, one-minus-src-alpha``) in linear (the target
+is ``rgba8unorm-srgb``), depth tested ``less`` against the opaque depth with depth writes off
+and the ids' attachment masked (write mask 0: depth and ids stay the opaque surface's, as
+wgraster's default AOVs); the fragment's alpha is the material's opacity. Every frame the
+blended triangles of all blended nodes are sorted back to front by the view-space depth of
+their centroids (world-space centroids computed once in ``load``), written into an index
+buffer (``queue.write_buffer``) and drawn as runs of consecutive triangles of one node (a
+``draw_indexed`` per run, at that node's dynamic offset and base vertex); the sort is part of
+the frame. That is exact only while sorting whole triangles orders every pixel's fragments:
+not for intersecting triangles (wgraster sorts per pixel). Blended materials cast no shadow
+(they are left out of the shadow passes), as in wgraster; ``"mask"`` materials are refused.
+Two more differences from wgraster's composite, both of the 8-bit target: each blended
+fragment's radiance is clamped to 1 before it is blended (wgraster composites the radiance
+and clamps the pixel), and where blended surfaces lie over a background of alpha < 1 the
+colour is premultiplied (wgraster's is straight). The glass scenes have neither.
 """
 
 from __future__ import annotations
@@ -70,6 +88,7 @@ struct Draw {
     shininess: f32,
     k_s: vec3f,             // ks * specular
     emission: vec3f,
+    opacity: f32,           // the fragment's alpha: a blended material's opacity, else 1
 }
 
 struct Light {
@@ -145,7 +164,8 @@ class Images(NamedTuple):
     """One baseline frame: sRGB colour (H, W, 4) uint8, NDC depth (H, W) float32 (1.0 where
     nothing was drawn) and the triangle (H, W) int32, an index over every node's triangles in
     scene order (-1 where nothing was drawn; ``RenderPipelineBaseline.split_ids`` maps it to
-    wgraster's triangle and instance ids)."""
+    wgraster's triangle and instance ids). Depth and triangles are the opaque surfaces':
+    blended ones write neither."""
 
     color: np.ndarray
     depth: np.ndarray
@@ -292,18 +312,22 @@ fn fs_main(in: Varyings, @builtin(front_facing) front: bool,
     let p = in.world;
     let v = normalize(frame.eye.xyz - frame.eye.w * p);
     var c = draw.emission + draw.k_a * frame.ambient.rgb;
-{blocks}    return Fragment(vec4f(c, 1.0), i32(draw.first_triangle + prim));
+{blocks}    return Fragment(vec4f(c, draw.opacity), i32(draw.first_triangle + prim));
 }}
 """)
 
 
 def _check(scene: Scene, views: list[ShadowView]) -> None:
-    """What the baseline draws: wgraster's Phong shading without surface detail, directional,
-    point and spot lights, shadow maps of one resolution and not of point lights."""
+    """What the baseline draws: wgraster's Phong shading without surface detail, opaque or
+    blended (no alpha masks), directional, point and spot lights, shadow maps of one
+    resolution and not of point lights."""
     for m in (n.material for n in scene.nodes if n.mesh is not None):
         if m.shading != "phong" or m.uses_textures or m.displacement is not None:
             raise ValueError("the render-pipeline baseline draws Phong-shaded materials without "
                              "textures, relief or displacement only")
+        if m.resolved_alpha_mode == "mask":
+            raise ValueError("the render-pipeline baseline has no alpha masks (alpha_mode 'mask'): "
+                             "it draws opaque and blended materials only")
     for light in direct_lights(scene.lights):
         if not isinstance(light, DirectionalLight | PointLight | SpotLight):
             raise ValueError(f"the render-pipeline baseline has no {type(light).__name__}")
@@ -326,7 +350,8 @@ def pack_draw(model: np.ndarray, material: Material, first_triangle: int) -> np.
     words[32:35] = material.kd * color
     words[35] = material.shininess
     words[36:39] = material.ks * np.asarray(material.specular)
-    words[40:43] = material.emission
+    words[40:43] = material.emission           # then the opacity, in the vec3's padding
+    words[43] = material.opacity if material.resolved_alpha_mode == "blend" else 1.0
     return words
 
 
@@ -395,7 +420,7 @@ class RenderPipelineBaseline:
         self._draw_entry = draw_entry
         self.sampler = device.create_sampler(compare="less-equal", mag_filter="linear", min_filter="linear")
         self._modules: dict[str, tuple] = {}
-        self._pipelines: dict[tuple[str, str, str, int], wgpu.GPURenderPipeline] = {}
+        self._pipelines: dict[tuple[str, str, str, bool, int], wgpu.GPURenderPipeline] = {}
         self._buffers: list[wgpu.GPUBuffer] = []
         self._size: tuple[int, int] | None = None
         self._frames: dict[int, _Targets] = {}             # per sample count, at self._size
@@ -405,6 +430,12 @@ class RenderPipelineBaseline:
         self.shadow_layers: list[wgpu.GPUTextureView] = []
         self.tri_offsets = np.zeros(0, np.int64)
         self.node_index = np.zeros(0, np.int64)
+        self.draws: list[tuple] = []          # opaque nodes: (pipeline key, offset, first index, count, base)
+        self.blended: list[tuple] = []        # blended nodes: (pipeline key, offset, base vertex)
+        self.blend_faces = np.zeros((0, 3), np.uint32)     # every blended triangle: its mesh's indices,
+        self.blend_node = np.zeros(0, np.int64)            # its node (in self.blended)
+        self.blend_centroids = np.zeros((0, 3))            # and its world-space centroid
+        self.blend_index_buffer: wgpu.GPUBuffer | None = None   # the frame's sorted blended triangles
 
     def _compile(self, source: str, shadows: bool) -> tuple[wgpu.GPUBindGroupLayout, wgpu.GPUPipelineLayout,
                                                           wgpu.GPUShaderModule]:
@@ -421,20 +452,29 @@ class RenderPipelineBaseline:
                                      self.device.create_shader_module(label="baseline_render", code=source))
         return self._modules[source]
 
-    def _pipeline(self, source: str, cull: str, face: str, samples: int = 1) -> wgpu.GPURenderPipeline:
-        """The main pass's pipeline of one source for a cull mode, front face and sample
-        count."""
-        key = source, cull, face, samples
+    def _pipeline(self, source: str, cull: str, face: str, blend: bool = False,
+                  samples: int = 1) -> wgpu.GPURenderPipeline:
+        """The main pass's pipeline of one source for a cull mode, front face, blending (the
+        blended materials' variant: source-over blending, no depth writes, ids masked) and
+        sample count."""
+        key = source, cull, face, blend, samples
         if key not in self._pipelines:
             _, layout, module = self._modules[source]
+            color: dict = {"format": "rgba8unorm-srgb"}
+            ids: dict = {"format": "r32sint"}
+            if blend:
+                color["blend"] = {
+                    "color": {"src_factor": "src-alpha", "dst_factor": "one-minus-src-alpha", "operation": "add"},
+                    "alpha": {"src_factor": "one", "dst_factor": "one-minus-src-alpha", "operation": "add"}}
+                ids["write_mask"] = 0
             self._pipelines[key] = self.device.create_render_pipeline(
                 layout=layout,
                 vertex={"module": module, "entry_point": "vs_main", "buffers": _VERTEX_BUFFERS},
                 primitive={"topology": "triangle-list", "front_face": face, "cull_mode": cull},
-                depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"},
+                depth_stencil={"format": "depth32float", "depth_write_enabled": not blend,
+                               "depth_compare": "less"},
                 multisample={"count": samples},
-                fragment={"module": module, "entry_point": "fs_main",
-                          "targets": [{"format": "rgba8unorm-srgb"}, {"format": "r32sint"}]})
+                fragment={"module": module, "entry_point": "fs_main", "targets": [color, ids]})
         return self._pipelines[key]
 
     def supported_samples(self) -> tuple[int, ...]:
@@ -462,7 +502,9 @@ class RenderPipelineBaseline:
     def load(self, scene: Scene) -> None:
         """Upload the scene's meshes (each once, however many nodes draw it), every node's
         draw constants and its shadow views (once per scene: the light cameras depend on the
-        scene's bounds only), and compile the pipeline for its lights."""
+        scene's bounds only), compile the pipeline for its lights, and keep the world-space
+        centroids of the blended nodes' triangles (the scene is static here) for the
+        frames' sorts."""
         self.release()
         scene.validate()
         self.views = shadow_views(scene)
@@ -486,15 +528,31 @@ class RenderPipelineBaseline:
         self.tri_offsets = np.cumsum([0] + counts)
         self.node_index = np.array([i for i, _ in pairs], np.int64)
         draws = np.zeros((max(len(pairs), 1), DRAW_STRIDE // 4), np.float32)
-        self.draws = []
+        self.draws, self.blended = [], []
+        blend_faces, blend_node, centroids = [], [], []
         for k, (_, n) in enumerate(pairs):
             model = n.world_transform()
             draws[k] = pack_draw(model, n.material, int(self.tri_offsets[k]))
             face = "cw" if np.linalg.det(model[:3, :3]) < 0 else "ccw"   # a mirroring transform
             cull = "none" if n.material.double_sided else "back"
+            blend = n.material.resolved_alpha_mode == "blend"
             first, base = meshes[id(n.mesh)]
-            self._pipeline(source, cull, face)           # compiled here; other sample counts on first use
-            self.draws.append(((source, cull, face), k * DRAW_STRIDE, first, 3 * counts[k], base))
+            self._pipeline(source, cull, face, blend)    # compiled here; other sample counts on first use
+            if not blend:
+                self.draws.append(((source, cull, face, False), k * DRAW_STRIDE, first, 3 * counts[k], base))
+                continue
+            blend_node.append(np.full(counts[k], len(self.blended), np.int64))
+            self.blended.append(((source, cull, face, True), k * DRAW_STRIDE, base))
+            blend_faces.append(n.mesh.faces.astype(np.uint32))
+            corners = n.mesh.positions.astype(np.float64)[n.mesh.faces]          # (T, 3, 3)
+            centroids.append(corners.mean(axis=1) @ model[:3, :3].T + model[:3, 3])
+        if self.blended:
+            self.blend_faces = np.concatenate(blend_faces)
+            self.blend_node = np.concatenate(blend_node)
+            self.blend_centroids = np.concatenate(centroids)
+            self.blend_index_buffer = self.device.create_buffer(
+                size=self.blend_faces.nbytes, usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.COPY_DST)
+            self._buffers.append(self.blend_index_buffer)
         if pairs:
             vertex = wgpu.BufferUsage.VERTEX
             self.vertex_buffers = [self._upload(np.concatenate(positions).astype(np.float32), vertex),
@@ -581,8 +639,8 @@ class RenderPipelineBaseline:
 
     def _draw(self, rp: wgpu.GPURenderPassEncoder, main: bool, group: wgpu.GPUBindGroup,
               offsets: list[int], samples: int = 1) -> None:
-        """Every node's draw: with its own pipeline (of ``samples``) in the main pass, else
-        (the shadow pass: one pipeline, set already) positions only."""
+        """Every opaque node's draw: with its own pipeline (of ``samples``) in the main pass,
+        else (the shadow pass: one pipeline, set already) positions only."""
         rp.set_vertex_buffer(0, self.vertex_buffers[0])
         if main:
             rp.set_vertex_buffer(1, self.vertex_buffers[1])
@@ -597,17 +655,47 @@ class RenderPipelineBaseline:
             rp.set_bind_group(0, group, [*offsets, offset])
             rp.draw_indexed(count, 1, first, base)
 
+    def _sort_blended(self, camera: Camera) -> list[tuple[int, int, int]]:
+        """The blended triangles back to front by the view-space depth of their centroids,
+        written into the frame's index buffer; returns its runs of one node's triangles as
+        (node in ``blended``, first triangle in the buffer, triangles)."""
+        depth = self.blend_centroids @ np.asarray(camera.forward, np.float64)   # + a constant
+        order = np.argsort(-depth, kind="stable")           # farthest first
+        self.device.queue.write_buffer(self.blend_index_buffer, 0, self.blend_faces[order])
+        nodes = self.blend_node[order]
+        starts = np.flatnonzero(np.diff(nodes, prepend=-1))
+        ends = np.append(starts[1:], len(nodes))
+        return list(zip(nodes[starts].tolist(), starts.tolist(), (ends - starts).tolist(), strict=True))
+
+    def _draw_blended(self, rp: wgpu.GPURenderPassEncoder, runs: list[tuple[int, int, int]],
+                      samples: int) -> None:
+        """The sorted blended triangles (after the opaque draws, vertex buffers set): one
+        draw per run, each with its node's pipeline, dynamic offset and base vertex."""
+        rp.set_index_buffer(self.blend_index_buffer, "uint32")
+        current = None
+        for j, start, count in runs:
+            key, offset, base = self.blended[j]
+            pipeline = self._pipeline(*key, samples)
+            if pipeline is not current:
+                rp.set_pipeline(pipeline)
+                current = pipeline
+            rp.set_bind_group(0, self.bind_group, [offset])
+            rp.draw_indexed(3 * count, 1, 3 * start, base)
+
     def render(self, scene: Scene, camera: Camera, samples: int = 1) -> Images:
         """Draw the loaded scene (``scene`` supplies the background; its shadow maps first)
         through ``camera`` and read back its images; ``samples`` > 1: the main pass with that
         many samples per pixel (MSAA, see the module's docstring; ``supported_samples``), the
-        colour resolved, depth and ids those of each pixel's sample 0."""
+        colour resolved, depth and ids those of each pixel's sample 0. Blended triangles are
+        sorted for ``camera`` first (part of the frame)."""
         w, h = camera.width, camera.height
         t = self._targets(w, h, samples)
         dev = self.device
         dev.queue.write_buffer(self.frame_buffer, 0, pack_frame_constants(camera, self.lights, self.views))
+        runs = self._sort_blended(camera) if self.blended else []
+        drawn = bool(self.draws or self.blended)
         enc = dev.create_command_encoder()
-        if self.draws:
+        if drawn:       # (the opaque nodes only: blended ones cast no shadow)
             for j, layer in enumerate(self.shadow_layers):
                 sp = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
                     "view": layer, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
@@ -623,8 +711,10 @@ class RenderPipelineBaseline:
                                 "load_op": "clear", "store_op": "store"}],
             depth_stencil_attachment={"view": t.depth, "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"})
-        if self.draws:
+        if drawn:
             self._draw(rp, True, self.bind_group, [], samples)
+        if runs:
+            self._draw_blended(rp, runs, samples)
         rp.end()
         if t.pick is not None:      # sample 0 of depth and ids into the single-sample targets
             pp = enc.begin_render_pass(color_attachments=[
@@ -670,4 +760,7 @@ class RenderPipelineBaseline:
         self._buffers.clear()
         if self.shadow_texture is not None:
             self.shadow_texture.destroy()
-        self.shadow_texture, self.shadow_layers, self.draws = None, [], []
+        self.shadow_texture, self.shadow_layers, self.draws, self.blended = None, [], [], []
+        self.blend_index_buffer = None
+        self.blend_faces, self.blend_node = np.zeros((0, 3), np.uint32), np.zeros(0, np.int64)
+        self.blend_centroids = np.zeros((0, 3))

@@ -11,7 +11,14 @@ renderers are interleaved so that load from other processes hits both alike.
 ``--samples 4 ...`` adds anti-aliased frames to the same interleaving: wgraster's
 ``render(..., samples=N)`` and the lean RP with N x MSAA, in a table of their own.
 
+Transparency: ``--scenes glass64`` (not among the defaults) is 64 transparent layers over an
+opaque floor (``scenes.glass_scene``); wgraster composites every pixel's fragments sorted by
+depth (exact), the lean RP draws them blended after sorting whole triangles back to front
+every frame (exact here only because no two layers meet within the view); ``glass6`` is the
+same with 6 layers. The colour-diff columns hold the two composites against each other.
+
     python benchmarks/bench.py [--quick] [--scenes NAME ...] [--sizes WxH ...] [...]
+    python benchmarks/bench.py --scenes glass64 --sizes 1920x1080 --sides single
 
 (or ``./run.sh bench [ARGS]``); ``--help`` lists the options.
 """
@@ -42,6 +49,7 @@ from wgraster.scene import Scene
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))     # the other benchmark scripts
 from baseline import RenderPipelineBaseline, baseline_device  # noqa: E402
 from scenes import (  # noqa: E402
+    OPT_IN,
     SCAN_PACKAGE,
     SCENES,
     double_sided,
@@ -56,6 +64,7 @@ Size = tuple[int, int]
 DEFAULT_SIZES: list[Size] = [(512, 512), (1920, 1080)]
 QUICK_SIZES: list[Size] = [(256, 256)]
 QUICK_SCENES = ["ico2", "ico4", "overdraw"]
+DEFAULT_SCENES = [n for n in SCENES if n not in OPT_IN]      # the glass scenes when named only
 SWEEP_SUBDIVISIONS = (2, 4, 5, 6, 7, 8)
 SWEEP_SIZES: list[Size] = [(256, 256), (512, 512), (1024, 1024), (1920, 1080)]
 OUTPUTS = ("color", "depth", "triangle_id", "instance_id")    # wgraster's; the two ids are one buffer
@@ -382,8 +391,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sizes", nargs="+", type=parse_size, metavar="WxH",
                    help="image sizes (default 512x512 1920x1080)")
     p.add_argument("--scenes", nargs="+", choices=list(SCENES), metavar="NAME",
-                   help=f"subset of scenes: {', '.join(SCENES)} (default all; scan if {SCAN_PACKAGE} "
-                   "is installed)")
+                   help=f"subset of scenes: {', '.join(SCENES)} (default all but {', '.join(OPT_IN)}; "
+                   f"scan if {SCAN_PACKAGE} is installed)")
     p.add_argument("--sides", choices=list(SIDES),
                    help=f"single-sided materials as the scenes have them, every material double-sided "
                    f"(rows NAME{DOUBLE_SIDED}), or both (default both; single with --quick)")
@@ -417,7 +426,7 @@ def main(argv: list[str] | None = None) -> int:
     frames = args.frames if args.frames is not None else (2 if args.quick else 5)
     warmup = args.warmup if args.warmup is not None else (1 if args.quick else 2)
     sizes = args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)
-    names = args.scenes or (QUICK_SCENES if args.quick else list(SCENES))
+    names = args.scenes or (QUICK_SCENES if args.quick else DEFAULT_SCENES)
     sides = SIDES[args.sides or ("single" if args.quick else "both")]
     if frames < 1 or warmup < 0:
         print("benchmarks/bench.py: need --frames >= 1 and --warmup >= 0", file=sys.stderr)

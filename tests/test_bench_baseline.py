@@ -159,6 +159,48 @@ def test_open_surfaces_cast_the_same_shadows_in_both(renderer, lean):
     assert differ <= 0.005
 
 
+def _shadows_through(part: int, material: wr.Material | None) -> wr.Scene:
+    """The shadow scene over an opaque background with node ``part`` (0 to 2: the spheres, 3:
+    the floor) in ``material``, or without it (None). (Where a blended surface lies over a
+    transparent background, the baseline's target holds premultiplied colour, wgraster's
+    image straight colour; and the target clamps each fragment's radiance to 1 before
+    blending, where wgraster composites the radiance: the materials here stay under 1.)"""
+    scene = scenes.shadow_scene(True)
+    scene.background = (0.2, 0.2, 0.25, 1.0)
+    if material is None:
+        del scene.nodes[part]
+    else:
+        scene.nodes[part].material = material
+    return scene
+
+
+def test_blended_surfaces_receive_shadows_and_cast_none_in_both(renderer, lean):
+    """A blended floor shows the spheres' shadows, alike in both renderers; a blended middle
+    sphere is drawn alike in both and casts no shadow: in the baseline's image its shadow on
+    the floor is gone (the floor there is the image of the scene without that sphere)."""
+    camera = scenes.framing_camera(scenes.shadow_scene(True), *SIZE)
+    floor = wr.Material(color=(0.7, 0.7, 0.7), ks=0.05, opacity=0.7)
+    differ, darker = _shadowed_agreement(renderer, lean, _shadows_through(3, floor), camera)
+    assert darker > 0.02 and differ <= 0.005
+    glass = wr.Material(color=(0.2, 0.3, 0.45), ks=0.0, opacity=0.4)
+    differ, _ = _shadowed_agreement(renderer, lean, _shadows_through(1, glass), camera)
+    assert differ <= 0.005
+    colour, on_floor = {}, {}
+    for name, middle in (("opaque", wr.Material()), ("glass", glass), ("none", None)):
+        scene = _shadows_through(1, middle)
+        lean.load(scene)
+        try:
+            images = lean.render(scene, camera)
+            on_floor[name] = lean.split_ids(images.ids)[1] == len(scene.nodes) - 1    # the floor: the last node
+        finally:
+            lean.release()
+        colour[name] = images.color[..., :3].astype(int)
+    assert np.array_equal(on_floor["glass"], on_floor["none"])      # the blended sphere writes no ids
+    shadow = on_floor["opaque"] & ((colour["none"] - colour["opaque"]).max(-1) > 20)   # the middle sphere's
+    assert shadow.sum() > 40                                # (measured: 62 pixels at 160x120)
+    assert np.abs(colour["glass"] - colour["none"])[shadow].max() <= 1
+
+
 def test_the_baseline_wants_one_shadow_map_size(lean):
     scene = scenes.shadow_scene(False)
     scene.add(wr.DirectionalLight(direction=(0, -1, 0), shadow=wr.Shadow(resolution=512)))
@@ -171,6 +213,9 @@ def test_the_baseline_refuses_what_it_does_not_draw(renderer, lean):
     scene = scenes.icosphere_scene(1)
     scene.nodes[0].material = wr.Material(shading="flat")
     with pytest.raises(ValueError, match="Phong-shaded materials"):
+        lean.load(scene)
+    scene.nodes[0].material = wr.Material(opacity=0.5, alpha_mode="mask")
+    with pytest.raises(ValueError, match="no alpha masks"):
         lean.load(scene)
     with pytest.raises(ValueError, match="'primitive-index' feature"):
         baseline.RenderPipelineBaseline(renderer.device)       # wgraster's device lacks it
@@ -243,3 +288,84 @@ def test_the_msaa_baseline_is_the_one_sample_image_anti_aliased(lean):
     assert mixed.sum() >= 0.9 * changed.sum()
     assert np.abs(c4 - c1)[~edge].mean() < 0.5           # off the silhouette: shared edges only
     assert np.abs(c4 - c1).mean() < 4.0                  # measured 0.07 and 1.6
+
+
+_QUAD = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [1, 1, 0, 1], [-1, 1, 0, 1]], float)   # the glass layers'
+
+
+def _layer_outlines(scene: wr.Scene, camera: wr.Camera) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel, from the layers' corners projected in float64: whether its centre lies in
+    some layer, and its distance (pixels) to the nearest layer outline."""
+    w, h = camera.width, camera.height
+    y, x = np.mgrid[0:h, 0:w] + 0.5
+    vp = camera.projection_matrix @ camera.view_matrix
+    inside = np.zeros((h, w), bool)
+    nearest = np.full((h, w), np.inf)
+    for node in scene.nodes:
+        if node.material.resolved_alpha_mode != "blend":
+            continue
+        c = (vp @ node.world_transform() @ _QUAD.T).T
+        px = np.column_stack([(c[:, 0] / c[:, 3] + 1) / 2 * w, (1 - c[:, 1] / c[:, 3]) / 2 * h])
+        signed = []
+        for a, b in zip(px, np.roll(px, -1, axis=0), strict=True):
+            e = (b - a) / np.linalg.norm(b - a)
+            signed.append((x - a[0]) * e[1] - (y - a[1]) * e[0])    # > 0 inside (the quad turns clockwise on screen)
+        signed = np.stack(signed)
+        inside |= np.all(signed > 0, axis=0)
+        nearest = np.minimum(nearest, np.abs(signed).min(axis=0))   # (the lines through the edges)
+    return inside, nearest
+
+
+def test_the_baseline_blends_the_glass_layers_as_wgraster(renderer, lean):
+    """The small glass scene (6 transparent layers over an opaque floor): the baseline's
+    back-to-front blending gives wgraster's exact composite within 2 levels wherever no
+    layer's outline passes within 0.02 px of the pixel's centre (there the two rasterizers'
+    sub-pixel snapping may disagree on a layer: measured at 160x120, 1 such pixel off by up
+    to 16 levels, mean difference 0.33 level), and keeps the floor's depth and ids under the
+    layers, as wgraster's default AOVs."""
+    scene = scenes.SCENES["glass6"]()
+    camera = scenes.framing_camera(scene, *SIZE)
+    assert scene.cameras and [n.material.resolved_alpha_mode for n in scene.nodes].count("blend") == 6
+    wg, images = _both(renderer, lean, scene, camera)
+    inside, outline = _layer_outlines(scene, camera)
+    assert inside.mean() > 0.7                              # most of the view behind glass
+    rgb = np.abs(wg.color[..., :3].astype(int) - images.color[..., :3])
+    assert rgb.mean() < 0.5                                 # the bench's colour diff
+    diff = rgb.max(-1)
+    assert np.mean(diff <= 3) >= 0.998
+    assert diff[outline > 0.02].max() <= 2
+    assert np.all(wg.color[..., 3] == 255) and np.all(images.color[..., 3] == 255)
+
+    floor = wr.Scene(background=scene.background)
+    floor.add(scene.nodes[0].mesh, scene.nodes[0].material)
+    floor.lights = scene.lights
+    alone = _both(renderer, lean, floor, camera)[1]
+    triangle, node = lean.split_ids(images.ids)
+    assert np.all(node == 0)                                # the floor everywhere: ids not written by the layers
+    assert np.array_equal(images.ids, alone.ids) and np.array_equal(images.depth, alone.depth)
+    assert np.array_equal(triangle, wg.triangle_id) and np.array_equal(node, wg.instance_id)
+    seen = np.abs(images.color[..., :3].astype(int) - alone.color[..., :3]).max(-1) > 10
+    assert seen[inside].mean() > 0.95                       # the layers are drawn over it
+
+
+def test_the_baseline_sorts_the_glass_layers_back_to_front(lean):
+    """Every frame the blended triangles are sorted by centroid depth: the layers (nearest
+    first in the scene) come farthest first, each as one run of its two triangles; the 4x
+    MSAA frame blends the same (within a level off the layers' outlines), over the floor's
+    ids."""
+    scene = scenes.SCENES["glass6"]()
+    camera = scenes.framing_camera(scene, *SIZE)
+    lean.load(scene)
+    try:
+        runs = lean._sort_blended(camera)
+        one = lean.render(scene, camera)
+        four = lean.render(scene, camera, samples=4) if 4 in lean.supported_samples() else None
+    finally:
+        lean.release()
+    assert [(j, count) for j, _, count in runs] == [(j, 2) for j in range(5, -1, -1)]
+    assert [start for _, start, _ in runs] == list(range(0, 12, 2))
+    if four is not None:
+        _, outline = _layer_outlines(scene, camera)
+        diff = np.abs(four.color[..., :3].astype(int) - one.color[..., :3]).max(-1)
+        assert diff[outline > 1.0].max() <= 1
+        assert np.all(lean.split_ids(four.ids)[1] == 0)     # the floor's (sample 0's triangle of it)
