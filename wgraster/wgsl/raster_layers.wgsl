@@ -74,15 +74,75 @@ fn key_words(k: u64) -> vec2u {
     return vec2u(u32(k & 0xfffffffflu), u32(k >> 32u));
 }
 
-// Insert key k into the slots, kept in descending key order (nearest first; 0: empty); the
-// key pushed off the end is dropped (the pixel's count says a later round takes it).
-fn insert(s: ptr<function, array<u64, LAYER_SLOTS>>, k: u64) {
+// A pixel's LAYER_SLOTS keys, in descending order (nearest first; 0: empty), as scalars that
+// can stay in registers (an array indexed at run time would live in memory).
+const_assert LAYER_SLOTS == 8u;
+struct Slots {
+    k0: u64,
+    k1: u64,
+    k2: u64,
+    k3: u64,
+    k4: u64,
+    k5: u64,
+    k6: u64,
+    k7: u64,
+}
+
+// Insert key k (the key pushed off the end is dropped: the pixel's count says a later round
+// takes it). Only keys nearer than the last slot's get here.
+fn insert(s: ptr<function, Slots>, k: u64) {
     var x = k;
-    for (var i = 0u; i < LAYER_SLOTS; i++) {
-        let a = (*s)[i];
-        (*s)[i] = max(a, x);
-        x = min(a, x);
-    }
+    var a = (*s).k0;
+    (*s).k0 = max(a, x);
+    x = min(a, x);
+    a = (*s).k1;
+    (*s).k1 = max(a, x);
+    x = min(a, x);
+    a = (*s).k2;
+    (*s).k2 = max(a, x);
+    x = min(a, x);
+    a = (*s).k3;
+    (*s).k3 = max(a, x);
+    x = min(a, x);
+    a = (*s).k4;
+    (*s).k4 = max(a, x);
+    x = min(a, x);
+    a = (*s).k5;
+    (*s).k5 = max(a, x);
+    x = min(a, x);
+    a = (*s).k6;
+    (*s).k6 = max(a, x);
+    x = min(a, x);
+    (*s).k7 = max((*s).k7, x);
+}
+
+fn slot_key(base: u32, i: u32, count: u32) -> u64 {
+    return select(0lu, key64(layers[base + i]), count > i);
+}
+
+// A pixel's slots from its first `count` words (the rest empty), and back.
+fn load_slots(base: u32, count: u32) -> Slots {
+    return Slots(slot_key(base, 0u, count), slot_key(base, 1u, count), slot_key(base, 2u, count),
+                 slot_key(base, 3u, count), slot_key(base, 4u, count), slot_key(base, 5u, count),
+                 slot_key(base, 6u, count), slot_key(base, 7u, count));
+}
+
+fn store_slots(base: u32, s: Slots) {
+    layers[base] = key_words(s.k0);
+    layers[base + 1u] = key_words(s.k1);
+    layers[base + 2u] = key_words(s.k2);
+    layers[base + 3u] = key_words(s.k3);
+    layers[base + 4u] = key_words(s.k4);
+    layers[base + 5u] = key_words(s.k5);
+    layers[base + 6u] = key_words(s.k6);
+    layers[base + 7u] = key_words(s.k7);
+}
+
+// The smallest depth key any fragment of t can have (its farthest vertex's, less a margin for
+// the rounding of interpolated depths).
+fn farthest_key(t: RasterTri) -> u32 {
+    let k = depth_key(max(max(t.z.x, t.z.y), t.z.z));
+    return k - min(k, 64u);
 }
 #endif
 
@@ -104,30 +164,35 @@ fn cutout(t: RasterTri, x: i32, y: i32, ndc: vec2f, nearest: u32) -> u32 {
 #else
 // Count t's fragment at pixel (x, y) and insert it into the slots if it lies between the
 // opaque surface's depth key and the round's limit.
-fn consider(t: RasterTri, x: i32, y: i32, opaque: u32, limit: u64, s: ptr<function, array<u64, LAYER_SLOTS>>,
-            count: ptr<function, u32>) {
-    if (in_bbox(t, x, y)) {
+// (bound: the largest depth key of the tile's limits; a triangle nearer than that everywhere
+// was composited in an earlier round, at every pixel of the tile.)
+fn consider(t: RasterTri, x: i32, y: i32, opaque: u32, limit: u64, bound: u32,
+            s: ptr<function, Slots>, count: ptr<function, u32>) {
+    if (farthest_key(t) <= bound && in_bbox(t, x, y)) {
         let f = fragment(t, pixel_centre(x, y));
         let dk = depth_key(f.depth);
         let key = (u64(dk) << 32u) | u64(~t.id);
         if (f.inside && dk > opaque && key < limit) {
             *count += 1u;
-            insert(s, key);
+            if (key > (*s).k7) {
+                insert(s, key);
+            }
         }
     }
 }
+#endif
+
+#ifndef DEPTH_ONLY
+var<workgroup> bound_key: atomic<u32>;
 #endif
 
 // The tile's narrow entries, then its wide ones (the two ends of its list space).
 @compute @workgroup_size(TILE, TILE)
 fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
+    let k = workgroup_index(wid, nwg);
 #ifdef DEPTH_ONLY
     load_constants();
-#else
-    frame = frame_uniform;
-#endif
-    let k = workgroup_index(wid, nwg);
     if (k >= status[STATUS_TILES]) {
         return;
     }
@@ -140,7 +205,6 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     let p = u32(y) * frame.size.x + u32(x);
     let first = tile_offset[tile];
     let end = first + tile_count[tile];
-#ifdef DEPTH_ONLY
     var nearest = depth_target[p];
     let ndc = pixel_ndc(vec2f(f32(x), f32(y)) + 0.5);
     for (var j = first; j < first + tile_fill[tile]; j++) {
@@ -151,33 +215,52 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
     }
     depth_target[p] = nearest;
 #else
+    frame = frame_uniform;
+    if (k >= status[STATUS_TILES]) {
+        return;
+    }
+    let tile = tile_queue[k];
+    let x = i32((tile % frame.tiles.x) * TILE + lid.x);
+    let y = i32((tile / frame.tiles.x) * TILE + lid.y);
+    let live = x < i32(frame.size.x) && y < i32(frame.size.y);
+    let p = select(0u, u32(y) * frame.size.x + u32(x), live);
     let opaque = vis[2u * p + 1u];          // ~depth of the opaque surface (0: background)
 #ifdef FIRST_ROUND
     let limit = 0xfffffffffffffffflu;
+    let bound = 0xffffffffu;
 #else
-    let limit = ~key64(layer_limit[p]);
+    let limit = select(0lu, ~key64(layer_limit[p]), live);
+    if (all(lid.xy == vec2u(0u))) {
+        atomicStore(&bound_key, 0u);
+    }
+    workgroupBarrier();
+    atomicMax(&bound_key, u32(limit >> 32u));
+    let bound = workgroupUniformLoad(&bound_key);
+    if (bound == 0u) {
+        return;                             // every fragment of the tile is composited
+    }
+#endif
     if (limit == 0lu) {
         return;                             // every fragment of this pixel is composited
     }
-#endif
+    let first = tile_offset[tile];
+    let end = first + tile_count[tile];
     let count0 = layer_count[p];
     var count = count0;
-    var s = array<u64, LAYER_SLOTS>();
     let base = p * LAYER_SLOTS;
-    for (var i = 0u; i < min(count0, LAYER_SLOTS); i++) {
-        s[i] = key64(layers[base + i]);
+    var s = Slots(0lu, 0lu, 0lu, 0lu, 0lu, 0lu, 0lu, 0lu);
+    if (count0 != 0u) {
+        s = load_slots(base, count0);
     }
     for (var j = first; j < first + tile_fill[tile]; j++) {
-        consider(records[tile_list[j]], x, y, opaque, limit, &s, &count);
+        consider(records[tile_list[j]], x, y, opaque, limit, bound, &s, &count);
     }
     for (var j = end - tile_wide[tile]; j < end; j++) {
-        consider(records[tile_list[j]], x, y, opaque, limit, &s, &count);
+        consider(records[tile_list[j]], x, y, opaque, limit, bound, &s, &count);
     }
     if (count != count0) {
         layer_count[p] = count;
-        for (var i = 0u; i < min(count, LAYER_SLOTS); i++) {
-            layers[base + i] = key_words(s[i]);
-        }
+        store_slots(base, s);
     }
 #endif
 }
