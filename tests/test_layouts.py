@@ -313,6 +313,10 @@ def test_pack_materials_keeps_relief_and_displacement_apart():
     assert list(rec["cull_back"]) == [1, 0, 1] and list(rec["double_sided"]) == [0, 1, 0]
     np.testing.assert_allclose(rec["lit"]["color"][0], [0.8, 0.8, 0.8, 1], rtol=1e-6)   # alpha: opacity
     assert list(rec["alpha_mode"]) == [layouts.ALPHA_OPAQUE] * 3
+    m = mats[0]
+    m.displacement = wr.Displacement(t[2])        # set after construction: still refused
+    with pytest.raises(ValueError, match="both"):
+        packing.pack_materials([m], slot)
 
 
 def test_pack_materials_writes_opacity_and_alpha_modes():
@@ -323,10 +327,6 @@ def test_pack_materials_writes_opacity_and_alpha_modes():
                                        layouts.ALPHA_BLEND]
     np.testing.assert_array_equal(rec["lit"]["color"][:, 3], np.float32([0.25, 0.5, 1, 1]))
     np.testing.assert_array_equal(rec["alpha_cutoff"], np.float32([0.5, 0.5, 0.75, 0.5]))
-    m = mats[0]
-    m.displacement = wr.Displacement(t[2])        # set after construction: still refused
-    with pytest.raises(ValueError, match="both"):
-        packing.pack_materials([m], slot)
 
 
 def test_pack_frame_and_instances_by_field():

@@ -1,8 +1,10 @@
 // raster_layers: the tile raster of the LAYERED triangles (mask and blend materials), one
-// workgroup of TILE x TILE threads per non-empty tile, one thread per pixel, which walks the
-// tile's list and owns its pixel's words (plain loads and stores, no atomics).
+// workgroup per non-empty tile; each pixel has one writer (plain loads and stores, no
+// atomics).
 //
-// Camera view: keeps, per pixel and round, the LAYER_SLOTS nearest fragments that lie in
+// Camera view: TILE threads, one per column of the tile (as raster_tile: a list entry's
+// fetch, bbox test and edge set-up are made once per 16 pixels, its edge functions stepped
+// down the rows by additions). Keeps, per pixel and round, the LAYER_SLOTS nearest fragments that lie in
 // front of the opaque surface (the visibility key at the pixel centre: vis) and behind the
 // pixel's limit (the farthest fragment of the previous round; FIRST_ROUND: none), sorted
 // nearest first as (~depth << 32 | ~id) keys, and counts every such fragment. Chunks of one
@@ -14,7 +16,7 @@
 //        layer_count from the round's earlier chunks.
 // Writes: layers (LAYER_SLOTS keys per pixel, nearest first), layer_count.
 //
-// DEPTH_ONLY (a shadow map, mask materials): each texel keeps the nearest fragment whose
+// DEPTH_ONLY (a shadow map, mask materials): TILE x TILE threads, one per texel; each keeps the nearest fragment whose
 // alpha (shared/shading.wgsl's surface_alpha, through the shadow view's rays) is at least
 // its material's cutoff, over what the opaque casters left in the map.
 // Reads: what shared/shading.wgsl declares, the tile lists as above.
@@ -46,6 +48,7 @@ var<private> frame: Frame;
 @group(0) @binding(35) var<storage, read> layer_limit: array<vec2u>;
 #endif
 
+#ifdef DEPTH_ONLY
 // A fragment of triangle t at pixel centre p (1/256 px): whether it covers p, and its depth.
 struct Fragment {
     inside: bool,
@@ -65,88 +68,6 @@ fn in_bbox(t: RasterTri, x: i32, y: i32) -> bool {
     return x >= t.bbox.x && x <= t.bbox.z && y >= t.bbox.y && y <= t.bbox.w;
 }
 
-#ifndef DEPTH_ONLY
-fn key64(k: vec2u) -> u64 {
-    return (u64(k.y) << 32u) | u64(k.x);
-}
-
-fn key_words(k: u64) -> vec2u {
-    return vec2u(u32(k & 0xfffffffflu), u32(k >> 32u));
-}
-
-// A pixel's LAYER_SLOTS keys, in descending order (nearest first; 0: empty), as scalars that
-// can stay in registers (an array indexed at run time would live in memory).
-const_assert LAYER_SLOTS == 8u;
-struct Slots {
-    k0: u64,
-    k1: u64,
-    k2: u64,
-    k3: u64,
-    k4: u64,
-    k5: u64,
-    k6: u64,
-    k7: u64,
-}
-
-// Insert key k (the key pushed off the end is dropped: the pixel's count says a later round
-// takes it). Only keys nearer than the last slot's get here.
-fn insert(s: ptr<function, Slots>, k: u64) {
-    var x = k;
-    var a = (*s).k0;
-    (*s).k0 = max(a, x);
-    x = min(a, x);
-    a = (*s).k1;
-    (*s).k1 = max(a, x);
-    x = min(a, x);
-    a = (*s).k2;
-    (*s).k2 = max(a, x);
-    x = min(a, x);
-    a = (*s).k3;
-    (*s).k3 = max(a, x);
-    x = min(a, x);
-    a = (*s).k4;
-    (*s).k4 = max(a, x);
-    x = min(a, x);
-    a = (*s).k5;
-    (*s).k5 = max(a, x);
-    x = min(a, x);
-    a = (*s).k6;
-    (*s).k6 = max(a, x);
-    x = min(a, x);
-    (*s).k7 = max((*s).k7, x);
-}
-
-fn slot_key(base: u32, i: u32, count: u32) -> u64 {
-    return select(0lu, key64(layers[base + i]), count > i);
-}
-
-// A pixel's slots from its first `count` words (the rest empty), and back.
-fn load_slots(base: u32, count: u32) -> Slots {
-    return Slots(slot_key(base, 0u, count), slot_key(base, 1u, count), slot_key(base, 2u, count),
-                 slot_key(base, 3u, count), slot_key(base, 4u, count), slot_key(base, 5u, count),
-                 slot_key(base, 6u, count), slot_key(base, 7u, count));
-}
-
-fn store_slots(base: u32, s: Slots) {
-    layers[base] = key_words(s.k0);
-    layers[base + 1u] = key_words(s.k1);
-    layers[base + 2u] = key_words(s.k2);
-    layers[base + 3u] = key_words(s.k3);
-    layers[base + 4u] = key_words(s.k4);
-    layers[base + 5u] = key_words(s.k5);
-    layers[base + 6u] = key_words(s.k6);
-    layers[base + 7u] = key_words(s.k7);
-}
-
-// The smallest depth key any fragment of t can have (its farthest vertex's, less a margin for
-// the rounding of interpolated depths).
-fn farthest_key(t: RasterTri) -> u32 {
-    let k = depth_key(max(max(t.z.x, t.z.y), t.z.z));
-    return k - min(k, 64u);
-}
-#endif
-
-#ifdef DEPTH_ONLY
 // The nearer of `nearest` and t's fragment at pixel (x, y) where t's alpha passes its cutoff.
 fn cutout(t: RasterTri, x: i32, y: i32, ndc: vec2f, nearest: u32) -> u32 {
     if (in_bbox(t, x, y)) {
@@ -161,37 +82,11 @@ fn cutout(t: RasterTri, x: i32, y: i32, ndc: vec2f, nearest: u32) -> u32 {
     }
     return nearest;
 }
-#else
-// Count t's fragment at pixel (x, y) and insert it into the slots if it lies between the
-// opaque surface's depth key and the round's limit.
-// (bound: the largest depth key of the tile's limits; a triangle nearer than that everywhere
-// was composited in an earlier round, at every pixel of the tile.)
-fn consider(t: RasterTri, x: i32, y: i32, opaque: u32, limit: u64, bound: u32,
-            s: ptr<function, Slots>, count: ptr<function, u32>) {
-    if (farthest_key(t) <= bound && in_bbox(t, x, y)) {
-        let f = fragment(t, pixel_centre(x, y));
-        let dk = depth_key(f.depth);
-        let key = (u64(dk) << 32u) | u64(~t.id);
-        if (f.inside && dk > opaque && key < limit) {
-            *count += 1u;
-            if (key > (*s).k7) {
-                insert(s, key);
-            }
-        }
-    }
-}
-#endif
 
-#ifndef DEPTH_ONLY
-var<workgroup> bound_key: atomic<u32>;
-#endif
-
-// The tile's narrow entries, then its wide ones (the two ends of its list space).
 @compute @workgroup_size(TILE, TILE)
 fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: vec3u,
         @builtin(num_workgroups) nwg: vec3u) {
     let k = workgroup_index(wid, nwg);
-#ifdef DEPTH_ONLY
     load_constants();
     if (k >= status[STATUS_TILES]) {
         return;
@@ -214,53 +109,163 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: ve
         nearest = cutout(records[tile_list[j]], x, y, ndc, nearest);
     }
     depth_target[p] = nearest;
+}
 #else
+fn key64(k: vec2u) -> u64 {
+    return (u64(k.y) << 32u) | u64(k.x);
+}
+
+fn key_words(k: u64) -> vec2u {
+    return vec2u(u32(k & 0xfffffffflu), u32(k >> 32u));
+}
+
+// The smallest depth key any fragment of t can have (its farthest vertex's, less a margin for
+// the rounding of interpolated depths).
+fn farthest_key(t: RasterTri) -> u32 {
+    let k = depth_key(max(max(t.z.x, t.z.y), t.z.z));
+    return k - min(k, 64u);
+}
+
+// The tile's pixels' slots: pixel (column c, row r) of the tile keeps LAYER_SLOTS keys from
+// slot_base(c, r), in descending order (nearest first; 0: empty). In workgroup memory: 16
+// pixels' slots per thread would not stay in registers, and this is the thread's own part.
+var<workgroup> slots: array<u64, TILE * TILE * LAYER_SLOTS>;
+var<workgroup> bound_key: atomic<u32>;
+
+fn slot_base(c: u32, r: u32) -> u32 {
+    return (r * TILE + c) * LAYER_SLOTS;
+}
+
+// Insert key k at the pixel whose slots start at b (the key pushed off the end is dropped: the
+// pixel's count says a later round takes it).
+fn insert(b: u32, k: u64) {
+    var x = k;
+    for (var i = 0u; i < LAYER_SLOTS; i++) {
+        let a = slots[b + i];
+        if (a == 0lu) {
+            slots[b + i] = x;
+            return;
+        }
+        slots[b + i] = max(a, x);
+        x = min(a, x);
+    }
+}
+
+// Per row of the thread's column: the opaque surface's depth key, the round's limit (0: the
+// pixel is done or outside the image) and the fragments counted.
+var<private> opaque: array<u32, TILE>;
+var<private> limit: array<u64, TILE>;
+var<private> count: array<u32, TILE>;
+
+// Count t's fragments down column x (rows from y0) that lie between the opaque surface and the
+// round's limit, and insert those nearer than the pixel's last slot.
+fn walk(t: RasterTri, x: i32, y0: i32, c: u32) {
+    if (x < t.bbox.x || x > t.bbox.z) {
+        return;
+    }
+    let p0 = pixel_centre(x, y0);
+    var e = vec3<i64>(edge(t.v1, t.v2, p0), edge(t.v2, t.v0, p0), edge(t.v0, t.v1, p0));
+    let st = 256li * vec3<i64>(i64(t.v2.x - t.v1.x), i64(t.v0.x - t.v2.x), i64(t.v1.x - t.v0.x));
+    let b = vec3<i64>(edge_bias(t.v1, t.v2), edge_bias(t.v2, t.v0), edge_bias(t.v0, t.v1));
+    let ik = u64(~t.id);
+    let r0 = u32(max(t.bbox.y - y0, 0));
+    let r1 = u32(min(t.bbox.w - y0, i32(TILE) - 1));
+    e += i64(r0) * st;
+    for (var r = r0; r <= r1; r++) {
+        if (all(e >= b)) {
+            let d = depth_at(f32(e.y), f32(e.z), t.z);
+            let dk = depth_key(d);
+            let key = (u64(dk) << 32u) | ik;
+            if (d <= 1.0 && dk > opaque[r] && key < limit[r]) {
+                count[r] += 1u;
+                let sb = slot_base(c, r);
+                if (key > slots[sb + LAYER_SLOTS - 1u]) {
+                    insert(sb, key);
+                }
+            }
+        }
+        e += st;
+    }
+}
+
+// The n list entries from `first`, nearest first where they are ordered by depth either way:
+// a key nearer than a pixel's last slot costs an insertion, so the walk goes from the end
+// whose entry is nearer (layered scenes often list their layers in depth order).
+fn walk_range(first: u32, n: u32, x: i32, y0: i32, c: u32, bound: u32) {
+    if (n == 0u) {
+        return;
+    }
+    let t_first = records[tile_list[first]];
+    let t_last = records[tile_list[first + n - 1u]];
+    let backwards = farthest_key(t_last) > farthest_key(t_first);
+    for (var i = 0u; i < n; i++) {
+        let t = records[tile_list[select(first + i, first + n - 1u - i, backwards)]];
+        if (farthest_key(t) <= bound) {
+            walk(t, x, y0, c);
+        }
+    }
+}
+
+// The tile's narrow entries, then its wide ones (the two ends of its list space).
+@compute @workgroup_size(TILE)
+fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u32,
+        @builtin(num_workgroups) nwg: vec3u) {
     frame = frame_uniform;
+    let k = workgroup_index(wid, nwg);
     if (k >= status[STATUS_TILES]) {
         return;
     }
     let tile = tile_queue[k];
-    let x = i32((tile % frame.tiles.x) * TILE + lid.x);
-    let y = i32((tile / frame.tiles.x) * TILE + lid.y);
-    let live = x < i32(frame.size.x) && y < i32(frame.size.y);
-    let p = select(0u, u32(y) * frame.size.x + u32(x), live);
-    let opaque = vis[2u * p + 1u];          // ~depth of the opaque surface (0: background)
-#ifdef FIRST_ROUND
-    let limit = 0xfffffffffffffffflu;
-    let bound = 0xffffffffu;
-#else
-    let limit = select(0lu, ~key64(layer_limit[p]), live);
-    if (all(lid.xy == vec2u(0u))) {
+    let x = i32((tile % frame.tiles.x) * TILE + c);
+    let y0 = i32((tile / frame.tiles.x) * TILE);
+    if (c == 0u) {
         atomicStore(&bound_key, 0u);
     }
+    var live = 0u;
+    var far = 0u;
+    for (var r = 0u; r < TILE; r++) {
+        let y = y0 + i32(r);
+        let inside = x < i32(frame.size.x) && y < i32(frame.size.y);
+        let p = select(0u, u32(y) * frame.size.x + u32(x), inside);
+        opaque[r] = vis[2u * p + 1u];
+#ifdef FIRST_ROUND
+        limit[r] = select(0lu, 0xfffffffffffffffflu, inside);
+#else
+        limit[r] = select(0lu, ~key64(layer_limit[p]), inside);
+#endif
+        count[r] = select(0u, layer_count[p], limit[r] != 0lu);
+        let sb = slot_base(c, r);
+        for (var i = 0u; i < LAYER_SLOTS; i++) {
+            slots[sb + i] = select(0lu, key64(layers[p * LAYER_SLOTS + i]), i < count[r]);
+        }
+        live += select(0u, 1u, limit[r] != 0lu);
+        far = max(far, u32(limit[r] >> 32u));
+    }
     workgroupBarrier();
-    atomicMax(&bound_key, u32(limit >> 32u));
+    atomicMax(&bound_key, far);
+    // the largest depth key of the tile's limits: a triangle nearer than that everywhere was
+    // composited in an earlier round at every pixel of the tile
     let bound = workgroupUniformLoad(&bound_key);
     if (bound == 0u) {
         return;                             // every fragment of the tile is composited
     }
-#endif
-    if (limit == 0lu) {
-        return;                             // every fragment of this pixel is composited
-    }
+    let count0 = count;
     let first = tile_offset[tile];
     let end = first + tile_count[tile];
-    let count0 = layer_count[p];
-    var count = count0;
-    let base = p * LAYER_SLOTS;
-    var s = Slots(0lu, 0lu, 0lu, 0lu, 0lu, 0lu, 0lu, 0lu);
-    if (count0 != 0u) {
-        s = load_slots(base, count0);
+    walk_range(first, tile_fill[tile], x, y0, c, bound);
+    walk_range(end - tile_wide[tile], tile_wide[tile], x, y0, c, bound);
+    if (live == 0u) {
+        return;
     }
-    for (var j = first; j < first + tile_fill[tile]; j++) {
-        consider(records[tile_list[j]], x, y, opaque, limit, bound, &s, &count);
+    for (var r = 0u; r < TILE; r++) {
+        if (count[r] != count0[r]) {
+            let p = u32(y0 + i32(r)) * frame.size.x + u32(x);
+            layer_count[p] = count[r];
+            let sb = slot_base(c, r);
+            for (var i = 0u; i < min(count[r], LAYER_SLOTS); i++) {
+                layers[p * LAYER_SLOTS + i] = key_words(slots[sb + i]);
+            }
+        }
     }
-    for (var j = end - tile_wide[tile]; j < end; j++) {
-        consider(records[tile_list[j]], x, y, opaque, limit, bound, &s, &count);
-    }
-    if (count != count0) {
-        layer_count[p] = count;
-        store_slots(base, s);
-    }
-#endif
 }
+#endif
