@@ -194,7 +194,7 @@ def transparency():
     for color, opacity, x, angle in panes:
         scene.add(pane, material=wr.Material(color=color, opacity=opacity, ks=0.6, shininess=64, double_sided=True),
                   transform=wr.translate(x, 0.15, 0) @ wr.rotate_y(angle) @ wr.scale(0.75, 0.7, 1))
-    scene.lights[1].shadow = wr.Shadow(resolution=1024)
+    scene.lights[1] = wr.DirectionalLight(direction=(0.5, -0.8, -1), intensity=1.0, shadow=wr.Shadow(resolution=1024))
     return scene, cam
 
 
