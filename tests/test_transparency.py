@@ -501,6 +501,7 @@ def inner(width: int, height: int, cell: int = 8, margin: int = 2) -> np.ndarray
     return ((xx % cell >= margin) & (xx % cell < cell - margin) & (yy % cell >= margin) & (yy % cell < cell - margin))
 
 
+@pytest.mark.slow
 def test_a_mask_quad_casts_a_cut_out_shadow(renderer):
     """The shadow of a checker-masked quad on the floor (pixel columns 64..111) follows its
     cut-out pattern, texel by texel (compared 2 px inside each 8 x 8 texel's image); an
