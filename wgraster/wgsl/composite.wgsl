@@ -1,5 +1,5 @@
 // composite: one thread per pixel; shades the layered fragments raster_layers kept at the
-// pixel this round (nearest first) and composites them front to back in linear radiance,
+// pixel in the current round (nearest first) and composites them front to back in linear radiance,
 //   C += (1 - A) alpha_i c_i,  A += (1 - A) alpha_i,
 // over the opaque surface's radiance (out_linear, straight alpha a_o):
 //   colour = (C + (1 - A) a_o L_o) / A_total,  A_total = A + (1 - A) a_o.
