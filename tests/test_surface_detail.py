@@ -283,7 +283,8 @@ UV_LAYOUTS = {
 }
 ORTHOGONAL_LAYOUTS = ("aligned", "rotated_mirrored")
 # the relief tests' sheared case (their longest) runs with the slow tests
-# the default run takes one uv layout of the two long relief tests; the slow run all three
+# the default run takes one uv layout of the relief parallax test; the slow run all three (and
+# every layout of the self-shadowing test)
 RELIEF_LAYOUTS = ["rotated_mirrored", pytest.param("aligned", marks=pytest.mark.slow),
                   pytest.param("sheared", marks=pytest.mark.slow)]
 
@@ -546,6 +547,7 @@ def test_relief_linear_search_finds_thin_ridge(renderer):
     assert floor >= 0.99, f"binary search alone shows the floor on only {floor:.1%} (it should miss)"
 
 
+@pytest.mark.slow     # relief is in the default run through the parallax tests
 @pytest.mark.parametrize("layout", RELIEF_LAYOUTS)
 def test_relief_self_shadowing(renderer, layout):
     """A raised block (h = 1, |texel cols 38..69, rows 44..83|) on a floor, D = 0.2, lit by a
@@ -619,6 +621,7 @@ def _top_camera(size: int) -> wr.Camera:
                                           width=size, height=size)
 
 
+@pytest.mark.slow
 def test_srgb_texture_roundtrip(renderer):
     """A mid-grey sRGB texture (byte 128) shown with colour = texture (ka = 1 under ambient 1):
     byte 128 back on every pixel; with srgb=False the same bytes are taken as linear 128/255
