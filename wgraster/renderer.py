@@ -319,7 +319,8 @@ class Renderer:
             self._texture_key = key
 
     def _config(self, scene: Scene, mn: MeshNodes, views: list[ShadowView], outputs: tuple[str, ...],
-                camera: Camera, textures: list[Texture], samples: int, aovs: str) -> FrameConfig:
+                camera: Camera, textures: list[Texture], samples: int, aovs: str,
+                layered: frozenset[str]) -> FrameConfig:
         geo = self._geometry
         mats = mn.materials
         return FrameConfig(
@@ -332,7 +333,7 @@ class Renderer:
             generated=geo.num_generated, occlusion_culling=self.occlusion_culling,
             cluster_culling=self.cluster_culling, single_instance=len(mn.nodes) == 1,
             transform=self._world_stale, samples=samples,
-            layered=_layered(mn) if geo.num_triangles else frozenset(), layer_rounds=self.layer_rounds,
+            layered=layered if geo.num_triangles else frozenset(), layer_rounds=self.layer_rounds,
             aovs_nearest=aovs == "nearest", chunk_triangles=self.chunk_triangles,
             record_capacity=self.record_capacity, list_capacity=self.list_capacity,
             clip_capacity=self.clip_capacity)
@@ -411,7 +412,7 @@ class Renderer:
         views = shadow_views(scene) if self._geometry.num_triangles else []
         textures = scene_textures(mn)
         while True:
-            config = self._config(scene, mn, views, outputs, camera, textures, samples, aovs)
+            config = self._config(scene, mn, views, outputs, camera, textures, samples, aovs, layered)
             self.pool.allocate(config)
             for name, data in encode_frame(scene, camera, mn, views, textures, config, self.small_dim).items():
                 self.pool.upload(name, data)

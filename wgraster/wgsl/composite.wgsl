@@ -18,6 +18,7 @@
 #import types
 #import dispatch
 #import shading
+#import outputs
 
 @group(0) @binding(10) var<storage, read_write> out_color: array<u32>;
 @group(0) @binding(11) var<storage, read_write> out_linear: array<vec4f>;
@@ -31,20 +32,6 @@
 @group(0) @binding(37) var<storage, read_write> status: array<atomic<u32>>;
 
 var<workgroup> most: atomic<u32>;
-
-fn write_surface_aovs(p: u32, s: Shaded, ids: vec2i) {
-#ifdef OUT_DEPTH
-    out_depth[p] = -(frame.view * vec4f(s.pos, 1.0)).z;
-#endif
-#ifdef OUT_NORMAL
-    out_normal[3u * p] = s.n.x;
-    out_normal[3u * p + 1u] = s.n.y;
-    out_normal[3u * p + 2u] = s.n.z;
-#endif
-#ifdef OUT_IDS
-    out_ids[p] = ids;
-#endif
-}
 
 fn composite_pixel(p: u32) -> u32 {
     let count = layer_count[p];
@@ -76,7 +63,7 @@ fn composite_pixel(p: u32) -> u32 {
         let aov = mode == ALPHA_MASK && alpha == 1.0;
 #endif
         if (aov) {
-            write_surface_aovs(p, s, t.ids);
+            write_aovs(p, vec4f(0.0), view_depth(s.pos), s.n, t.ids);     // (no OUT_LINEAR here)
         }
         let w = (1.0 - acc.a) * alpha;
         acc = vec4f(acc.rgb + w * s.radiance, acc.a + w);

@@ -246,17 +246,14 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
     // the largest depth key of the tile's limits: a triangle nearer than that everywhere was
     // composited in an earlier round at every pixel of the tile
     let bound = workgroupUniformLoad(&bound_key);
-    if (bound == 0u) {
-        return;                             // every fragment of the tile is composited
+    if (live == 0u) {
+        return;                             // every fragment of this column is composited
     }
     let count0 = count;
     let first = tile_offset[tile];
     let end = first + tile_count[tile];
     walk_range(first, tile_fill[tile], x, y0, c, bound);
     walk_range(end - tile_wide[tile], tile_wide[tile], x, y0, c, bound);
-    if (live == 0u) {
-        return;
-    }
     for (var r = 0u; r < TILE; r++) {
         if (count[r] != count0[r]) {
             let p = u32(y0 + i32(r)) * frame.size.x + u32(x);

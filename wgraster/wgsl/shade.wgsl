@@ -55,7 +55,7 @@
 fn shade_pixel(p: u32, gid: vec2u, t: Tri, covered: bool) {
     let s = shade_surface(t, pixel_ndc(vec2f(gid) + 0.5));
     write_pixel(p, covered, pack4x8unorm(vec4f(linear_to_srgb(s.radiance), 1.0)), vec4f(s.radiance, 1.0),
-                -(frame.view * vec4f(s.pos, 1.0)).z, s.n, t.ids);
+                view_depth(s.pos), s.n, t.ids);
 }
 
 // thread -> its place in background's list (the grid covers whole workgroups, and whole

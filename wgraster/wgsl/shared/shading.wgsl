@@ -271,6 +271,11 @@ fn shade_surface(t: Tri, ndc: vec2f) -> Shaded {
     return Shaded(radiance, pos, n, lit.color.a);
 }
 
+// The depth output of a shaded point: camera-space z distance along the viewing axis.
+fn view_depth(pos: vec3f) -> f32 {
+    return -(frame.view * vec4f(pos, 1.0)).z;
+}
+
 // NDC of the point at pixel coordinates q (pixel (x, y) spans [x, x + 1) x [y, y + 1), y down).
 fn pixel_ndc(q: vec2f) -> vec2f {
     return vec2f(q.x / f32(frame.size.x) * 2.0 - 1.0, 1.0 - q.y / f32(frame.size.y) * 2.0);
