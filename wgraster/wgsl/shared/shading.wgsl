@@ -166,13 +166,14 @@ fn uv_at(t: Tri, b: vec3f, ndc: vec2f) -> UvAt {
     return UvAt(uv, bx.x * t0 + bx.y * t1 + bx.z * t2 - uv, by.x * t0 + by.y * t1 + by.z * t2 - uv, t0, t1, t2);
 }
 
-// The vertex colours' alpha at barycentrics b (their mean for flat shading, as their colour).
-fn vertex_alpha(t: Tri, b: vec3f) -> f32 {
+// The vertex colours (linear RGBA) at barycentrics b: their mean for flat shading, which lights
+// the centroid; white without VERTEX_COLORS.
+fn vertex_rgba(t: Tri, b: vec3f) -> vec4f {
 #ifdef VERTEX_COLORS
     let w = select(b, vec3f(1.0 / 3.0), t.shading == SHADING_FLAT);
-    return w.x * colors[t.fm.x].a + w.y * colors[t.fm.y].a + w.z * colors[t.fm.z].a;
+    return w.x * colors[t.fm.x] + w.y * colors[t.fm.y] + w.z * colors[t.fm.z];
 #else
-    return 1.0;
+    return vec4f(1.0);
 #endif
 }
 
@@ -180,7 +181,7 @@ fn vertex_alpha(t: Tri, b: vec3f) -> f32 {
 // cut-outs of mask materials in shadow maps): shade_surface's alpha.
 fn surface_alpha(t: Tri, ndc: vec2f) -> f32 {
     let b = ray_hit(t, ndc).b;
-    var alpha = t.lit.color.a * vertex_alpha(t, b);
+    var alpha = t.lit.color.a * vertex_rgba(t, b).a;
 #ifdef DETAIL
     let m = materials[t.mi];
     if (m.maps.x >= 0) {
@@ -216,12 +217,7 @@ fn shade_surface(t: Tri, ndc: vec2f) -> Shaded {
         at = pos;
     }
     var lit = t.lit;
-#ifdef VERTEX_COLORS
-    let w = select(b, vec3f(1.0 / 3.0), t.shading == SHADING_FLAT);
-    let vc = w.x * colors[t.fm.x].rgb + w.y * colors[t.fm.y].rgb + w.z * colors[t.fm.z].rgb;
-    lit.color = vec4f(lit.color.rgb * vc, lit.color.a);
-#endif
-    lit.color.a = lit.color.a * vertex_alpha(t, b);
+    lit.color = lit.color * vertex_rgba(t, b);
 #ifdef DETAIL
     let m = materials[t.mi];
     if (any(m.maps >= vec4i(0)) || m.relief_map >= 0 || any(m.maps2 >= vec4i(0))) {
