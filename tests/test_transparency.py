@@ -315,6 +315,17 @@ def test_every_layer_is_composited_however_many(renderer, layers):
     check_rounds(renderer, scene_of(parts), ndc_camera(SW, SH), ref, math.ceil(n / K), f"{n} layers")
 
 
+def test_odd_image_sizes_composite_every_pixel(renderer):
+    """A 37 x 23 image (composite's blocks of 4 x 2 pixels stick out at the right and the
+    bottom) with stacks of 3 and 2 K layers whose edges cross the image: every pixel as the
+    reference, in two rounds."""
+    rng = np.random.default_rng(37)
+    parts = [floor()] + stack(rng, 3, -0.9, -1.1) + stack(rng, 2 * K, 0.5, 0.55)
+    ref = expected(parts, 37, 23)
+    assert ref.layers.max() == 2 * K
+    check_rounds(renderer, scene_of(parts), ndc_camera(37, 23), ref, 2, "37 x 23")
+
+
 def check_rounds(renderer, scene: wr.Scene, cam: wr.Camera, ref: Composite, rounds: int, what: str) -> None:
     """The frame matches the reference and ran at least ``rounds`` rounds (the renderer may
     start from the rounds an earlier frame needed, and reruns a frame that needs more); the

@@ -333,5 +333,5 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
         steps.append(dispatch("composite", defines | first | aovs, {
             **shading, **out_binds, **same("out_color", "out_linear", "layers", "layer_count", "layer_limit",
                                            "layer_accum", "status")},
-            grid=linear_grid(c.pixels), label="composite"))
+            grid=linear_grid(c.shade_blocks), label="composite"))
     return steps

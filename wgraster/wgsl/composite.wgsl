@@ -1,11 +1,17 @@
-// composite: one thread per pixel; shades the layered fragments raster_layers kept at the
-// pixel in the current round (nearest first) and composites them front to back in linear radiance,
+// composite: one thread per block of BLOCK_W x BLOCK_H pixels (shared/blocks.wgsl); shades the
+// layered fragments raster_layers kept at each pixel in the current round (nearest first) and
+// composites them front to back in linear radiance,
 //   C += (1 - A) alpha_i c_i,  A += (1 - A) alpha_i,
 // over the opaque surface's radiance (out_linear, straight alpha a_o):
 //   colour = (C + (1 - A) a_o L_o) / A_total,  A_total = A + (1 - A) a_o.
 // A blend fragment weighs by its alpha (shared/shading.wgsl); a mask fragment is opaque where
 // its alpha reaches its cutoff (the pixel is then complete) and absent elsewhere. Each
 // fragment is shaded at the pixel centre, as shade shades the opaque surface.
+// The block's pixels walk their own slots with a cursor each; every step gathers one triangle
+// (the one at the first unfinished pixel's cursor) and shades it at every pixel whose cursor
+// shows it. Neighbouring pixels mostly see the same layers, so a triangle is gathered about
+// once per block rather than once per fragment (the gather is most of a fragment's cost on a
+// CPU backend), and a pixel with a layer fewer than its neighbours costs no extra gathers.
 // AOVs: a mask fragment that is kept is the nearest opaque surface and writes depth, normal
 // and ids; with AOV_NEAREST so does the first fragment of alpha > 0.
 // A pixel whose count passed LAYER_SLOTS has more fragments behind the farthest kept one:
@@ -33,57 +39,119 @@
 
 var<workgroup> most: atomic<u32>;
 
-fn composite_pixel(p: u32) -> u32 {
-    let count = layer_count[p];
-    if (count == 0u) {
-#ifdef FIRST_ROUND
-        layer_limit[p] = vec2u(0xffffffffu);    // no fragment at all: done
-#endif
-        return 0u;
+// The block's pixels: index (0: outside the image), fragments of this round left to
+// composite (cursor .. n), the triangle at the cursor and the running (C, A).
+var<private> pixel: array<u32, SHADE_BLOCK>;
+var<private> cursor: array<u32, SHADE_BLOCK>;
+var<private> n: array<u32, SHADE_BLOCK>;
+var<private> shown: array<u32, SHADE_BLOCK>;
+var<private> acc: array<vec4f, SHADE_BLOCK>;
+
+// Composite triangle t's fragment at pixel k of the block (cursor k shows t) and advance its
+// cursor.
+fn composite_fragment(k: u32, t: Tri, origin: vec2u) {
+    let p = pixel[k];
+    let s = shade_surface(t, pixel_ndc(vec2f(block_pixel(origin, k)) + 0.5));
+    var alpha = clamp(s.alpha, 0.0, 1.0);
+    let mode = materials[t.mi].alpha_mode;
+    if (mode == ALPHA_MASK) {
+        alpha = select(0.0, 1.0, s.alpha >= materials[t.mi].alpha_cutoff);
     }
-    let n = min(count, LAYER_SLOTS);
-    let ndc = pixel_ndc(vec2f(f32(p % frame.size.x), f32(p / frame.size.x)) + 0.5);
-#ifdef FIRST_ROUND
-    var acc = vec4f(0.0);
-#else
-    var acc = layer_accum[p];
-#endif
-    for (var i = 0u; i < n; i++) {
-        let key = layers[p * LAYER_SLOTS + i];
-        let t = load_triangle(~key.x);
-        let s = shade_surface(t, ndc);
-        var alpha = clamp(s.alpha, 0.0, 1.0);
-        let mode = materials[t.mi].alpha_mode;
-        if (mode == ALPHA_MASK) {
-            alpha = select(0.0, 1.0, s.alpha >= materials[t.mi].alpha_cutoff);
-        }
+    var a = acc[k];
 #ifdef AOV_NEAREST
-        let aov = alpha > 0.0 && acc.a == 0.0;
+    let aov = alpha > 0.0 && a.a == 0.0;
 #else
-        let aov = mode == ALPHA_MASK && alpha == 1.0;
+    let aov = mode == ALPHA_MASK && alpha == 1.0;
 #endif
-        if (aov) {
-            write_aovs(p, vec4f(0.0), view_depth(s.pos), s.n, t.ids);     // (no OUT_LINEAR here)
-        }
-        let w = (1.0 - acc.a) * alpha;
-        acc = vec4f(acc.rgb + w * s.radiance, acc.a + w);
-        if (mode == ALPHA_MASK && alpha == 1.0) {
-            acc.a = 1.0;        // nothing behind a kept cut-out shows
-            break;
-        }
+    if (aov) {
+        write_aovs(p, vec4f(0.0), view_depth(s.pos), s.n, t.ids);     // (no OUT_LINEAR here)
     }
-    layer_accum[p] = acc;
+    let w = (1.0 - a.a) * alpha;
+    a = vec4f(a.rgb + w * s.radiance, a.a + w);
+    var next = cursor[k] + 1u;
+    if (mode == ALPHA_MASK && alpha == 1.0) {
+        a.a = 1.0;          // nothing behind a kept cut-out shows
+        next = n[k];
+    }
+    acc[k] = a;
+    cursor[k] = next;
+    if (next < n[k]) {
+        shown[k] = ~layers[p * LAYER_SLOTS + next].x;
+    }
+}
+
+// The pixel's outputs after this round, and the next round's limit.
+fn finish_pixel(k: u32) {
+    let p = pixel[k];
+    let count = layer_count[p];
+    let a = acc[k];
+    layer_accum[p] = a;
     layer_count[p] = 0u;
-    let more = count > LAYER_SLOTS && acc.a < 1.0;
+    let more = count > LAYER_SLOTS && a.a < 1.0;
     layer_limit[p] = select(vec2u(0xffffffffu), ~layers[p * LAYER_SLOTS + LAYER_SLOTS - 1u], more);
     let o = out_linear[p];
-    let total = acc.a + (1.0 - acc.a) * o.a;
-    let c = (acc.rgb + (1.0 - acc.a) * o.a * o.rgb) / max(total, 1e-30);
+    let total = a.a + (1.0 - a.a) * o.a;
+    let c = (a.rgb + (1.0 - a.a) * o.a * o.rgb) / max(total, 1e-30);
     out_color[p] = pack4x8unorm(vec4f(linear_to_srgb(c), total));
     if (!more) {
         out_linear[p] = vec4f(c, total);    // the pixel is complete: no later round reads it
     }
-    return count;
+}
+
+// Block b; returns the most fragments at one of its pixels.
+fn composite_block(b: u32) -> u32 {
+    let origin = block_origin(b);
+    var most_here = 0u;
+    for (var k = 0u; k < SHADE_BLOCK; k++) {
+        let q = block_pixel(origin, k);
+        var count = 0u;
+        var p = 0u;
+        if (in_image(q)) {
+            p = q.y * frame.size.x + q.x;
+            count = layer_count[p];
+#ifdef FIRST_ROUND
+            if (count == 0u) {
+                layer_limit[p] = vec2u(0xffffffffu);    // no fragment at all: done
+            }
+#endif
+        }
+        pixel[k] = p;
+        cursor[k] = 0u;
+        n[k] = min(count, LAYER_SLOTS);
+        most_here = max(most_here, count);
+        if (count > 0u) {
+            shown[k] = ~layers[p * LAYER_SLOTS].x;
+#ifdef FIRST_ROUND
+            acc[k] = vec4f(0.0);
+#else
+            acc[k] = layer_accum[p];
+#endif
+        }
+    }
+    loop {
+        var id = 0xffffffffu;
+        for (var k = 0u; k < SHADE_BLOCK; k++) {
+            if (cursor[k] < n[k]) {
+                id = shown[k];
+                break;
+            }
+        }
+        if (id == 0xffffffffu) {
+            break;
+        }
+        let t = load_triangle(id);
+        for (var k = 0u; k < SHADE_BLOCK; k++) {
+            if (cursor[k] < n[k] && shown[k] == id) {
+                composite_fragment(k, t, origin);
+            }
+        }
+    }
+    for (var k = 0u; k < SHADE_BLOCK; k++) {
+        if (n[k] > 0u) {
+            finish_pixel(k);
+        }
+    }
+    return most_here;
 }
 
 @compute @workgroup_size(WG_LINEAR)
@@ -96,10 +164,10 @@ fn main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: v
     }
     workgroupBarrier();
 #endif
-    let p = workgroup_index(wid, nwg) * WG_LINEAR + lid;
+    let b = workgroup_index(wid, nwg) * WG_LINEAR + lid;
     var count = 0u;
-    if (p < frame.size.x * frame.size.y) {
-        count = composite_pixel(p);
+    if (b < block_count()) {
+        count = composite_block(b);
     }
 #ifdef FIRST_ROUND
     atomicMax(&most, count);
