@@ -315,6 +315,24 @@ def test_every_layer_is_composited_however_many(renderer, layers):
     check_rounds(renderer, scene_of(parts), ndc_camera(SW, SH), ref, math.ceil(n / K), f"{n} layers")
 
 
+def test_chunked_rounds_give_the_same_bytes(renderer):
+    """Triangles set up in chunks of 5 (each round's raster merges every chunk into the same
+    slots, its binning redone per round): the three stacks of K, K + 1 and 10 K layers and
+    the 64 random triangles as the reference, byte for byte as one chunk."""
+    rng = np.random.default_rng(5)
+    stacks = ([floor()] + stack(rng, K, -0.9, -0.9) + stack(rng, K + 1, 0.2, -0.9)
+              + stack(rng, 10 * K, -0.3, 0.2))
+    randoms = [floor()] + transparent_parts(np.random.default_rng(64), 64, 0.5, 1.6)
+    with wr.Renderer(chunk_triangles=5) as chunked:
+        for parts, size in ((stacks, SW), (randoms, W)):
+            ref = expected(parts, size, size)
+            frame = chunked.render(scene_of(parts), ndc_camera(size, size), ("color", "color_linear"))
+            assert_matches(frame, ref, f"{len(parts)} parts in chunks of 5")
+            one = renderer.render(scene_of(parts), ndc_camera(size, size), ("color", "color_linear"))
+            assert frame.color.tobytes() == one.color.tobytes()
+            assert frame.color_linear.tobytes() == one.color_linear.tobytes()
+
+
 def test_odd_image_sizes_composite_every_pixel(renderer):
     """A 37 x 23 image (composite's blocks of 4 x 2 pixels stick out at the right and the
     bottom) with stacks of 3 and 2 K layers whose edges cross the image: every pixel as the

@@ -323,7 +323,8 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
     for r in range(c.layer_rounds):
         first = frozenset({"FIRST_ROUND"}) if r == 0 else frozenset()
         tile = dispatch("raster_layers", first, {
-            "frame_uniform": "frame", "vis": centre, **TILE_LISTS, **same("layers", "layer_count", "layer_limit")},
+            "frame_uniform": "frame", "vis": centre, **TILE_LISTS,
+            **same("layers", "layer_count", "layer_limit", "layer_left", "tile_reach")},
             indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label="layers raster_layers")
         if r == 0 or len(c.chunks) > 1:
             steps += _raster(Bind("frame"), Bind("vis"), vis_path | {"LAYERED"}, c.chunks, "layers ", binning,
@@ -332,6 +333,6 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
             steps.append(tile)
         steps.append(dispatch("composite", defines | first | aovs, {
             **shading, **out_binds, **same("out_color", "out_linear", "layers", "layer_count", "layer_limit",
-                                           "layer_accum", "status")},
+                                           "layer_accum", "layer_left", "status")},
             grid=linear_grid(c.shade_blocks), label="composite"))
     return steps

@@ -122,12 +122,14 @@ BUFFERS: dict[str, BufferSpec] = {
     # several samples per pixel: the pixels background lists for resolve
     "edge_pixels": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_many_samples),
     # layered materials (raster_layers, composite): per pixel LAYER_SLOTS keys of the round, the
-    # count of fragments the round found, the limit of the next round (~key), and C, A so far
+    # count of fragments the round found, the limit of the next round (~key), C, A so far and
+    # the fragments left behind the limit
     "layers": BufferSpec(STORAGE, lambda c: 8 * L.LAYER_SLOTS * c.pixels, when=_layered,
                          dtype=np.dtype((L.VEC2U, (L.LAYER_SLOTS,))), per_pixel=True),
     "layer_count": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_layered, per_pixel=True),
     "layer_limit": BufferSpec(STORAGE, lambda c: 8 * c.pixels, when=_layered, dtype=L.VEC2U, per_pixel=True),
     "layer_accum": BufferSpec(STORAGE, lambda c: 16 * c.pixels, when=_layered, dtype=L.VEC4F, per_pixel=True),
+    "layer_left": BufferSpec(STORAGE, lambda c: 4 * c.pixels, when=_layered, per_pixel=True),
     "tile_count": BufferSpec(STORAGE, _tiles),
     "tile_fill": BufferSpec(STORAGE, _tiles),
     "tile_wide": BufferSpec(STORAGE, _tiles),
@@ -136,6 +138,9 @@ BUFFERS: dict[str, BufferSpec] = {
     "tile_queue": BufferSpec(STORAGE, _tiles),
     "records": BufferSpec(STORAGE, lambda c: c.record_capacity * RECORD_BYTES, exact=False, dtype=L.RasterTri),
     "tile_list": BufferSpec(STORAGE, lambda c: c.list_capacity * 4, exact=False),
+    # layered materials (raster_layers): per list entry the nearest key of it and the entries
+    # after it in the tile, and its own farthest key there
+    "tile_reach": BufferSpec(STORAGE, lambda c: c.list_capacity * 8, exact=False, when=_layered, dtype=L.VEC2U),
     "clip_list": BufferSpec(STORAGE, lambda c: c.clip_capacity * CLIP_ENTRY_BYTES, exact=False,
                             dtype=L.ClipEntry),
     "cluster_list": BufferSpec(STORAGE, lambda c: (-(-c.chunk_triangles // CLUSTER) + 1) * 4),

@@ -14,11 +14,14 @@
 // CPU backend), and a pixel with a layer fewer than its neighbours costs no extra gathers.
 // AOVs: a mask fragment that is kept is the nearest opaque surface and writes depth, normal
 // and ids; with AOV_NEAREST so does the first fragment of alpha > 0.
-// A pixel whose count passed LAYER_SLOTS has more fragments behind the farthest kept one:
-// that key becomes its limit for the next round (else the limit says "done").
+// A pixel with more than LAYER_SLOTS fragments left (the first round's count, then
+// layer_left) has more behind the farthest kept one: that key becomes its limit for the next
+// round (else the limit says "done"), and layer_left the fragments behind it.
 // Reads: what shared/shading.wgsl declares, layers, layer_count, layer_accum (C, A of the
-//        earlier rounds; FIRST_ROUND: none), out_linear (the opaque surface).
-// Writes: out_color; layer_accum, layer_limit, layer_count (back to 0); the AOVs as above;
+//        earlier rounds; FIRST_ROUND: none), layer_left (not in FIRST_ROUND), out_linear
+//        (the opaque surface).
+// Writes: out_color; layer_accum, layer_limit, layer_left, layer_count (back to 0); the AOVs
+//         as above;
 //         out_linear (the composited colour) once the pixel is complete; FIRST_ROUND:
 //         status (STATUS_LAYERS_MAX: the most fragments at a pixel, which sizes the rounds).
 #import types
@@ -36,6 +39,7 @@
 @group(0) @binding(35) var<storage, read_write> layer_limit: array<vec2u>;
 @group(0) @binding(36) var<storage, read_write> layer_accum: array<vec4f>;
 @group(0) @binding(37) var<storage, read_write> status: array<atomic<u32>>;
+@group(0) @binding(38) var<storage, read_write> layer_left: array<u32>;
 
 var<workgroup> most: atomic<u32>;
 
@@ -80,14 +84,21 @@ fn composite_fragment(k: u32, t: Tri, origin: vec2u) {
     }
 }
 
-// The pixel's outputs after this round, and the next round's limit.
+// The pixel's outputs after this round, the fragments it has left behind this round's and the
+// next round's limit.
 fn finish_pixel(k: u32) {
     let p = pixel[k];
     let count = layer_count[p];
     let a = acc[k];
     layer_accum[p] = a;
     layer_count[p] = 0u;
-    let more = count > LAYER_SLOTS && a.a < 1.0;
+#ifdef FIRST_ROUND
+    let before = count;                 // the first round counts every fragment
+#else
+    let before = layer_left[p];         // a later one stops once it holds the nearest ones
+#endif
+    let more = before > LAYER_SLOTS && a.a < 1.0;
+    layer_left[p] = select(0u, before - LAYER_SLOTS, more);
     layer_limit[p] = select(vec2u(0xffffffffu), ~layers[p * LAYER_SLOTS + LAYER_SLOTS - 1u], more);
     let o = out_linear[p];
     let total = a.a + (1.0 - a.a) * o.a;

@@ -46,6 +46,8 @@ var<private> frame: Frame;
 @group(0) @binding(33) var<storage, read_write> layers: array<vec2u>;
 @group(0) @binding(34) var<storage, read_write> layer_count: array<u32>;
 @group(0) @binding(35) var<storage, read> layer_limit: array<vec2u>;
+@group(0) @binding(38) var<storage, read> layer_left: array<u32>;
+@group(0) @binding(39) var<storage, read_write> tile_reach: array<vec2u>;
 #endif
 
 #ifdef DEPTH_ONLY
@@ -126,6 +128,23 @@ fn farthest_key(t: RasterTri) -> u32 {
     return k - min(k, 64u);
 }
 
+// The depth keys t's fragments can have at the pixels of the tile from pixel (x0, y0): its
+// depth is affine over the tile, so it lies between its values at the four corner pixels,
+// and between its vertices' depths; (nearest key + margin, farthest key - margin).
+fn tile_keys(t: RasterTri, x0: i32, y0: i32) -> vec2u {
+    var lo = 1e30;
+    var hi = -1e30;
+    for (var i = 0; i < 4; i++) {
+        let p = pixel_centre(x0 + (i & 1) * i32(TILE - 1u), y0 + (i >> 1u) * i32(TILE - 1u));
+        let d = depth_at(f32(edge(t.v2, t.v0, p)), f32(edge(t.v0, t.v1, p)), t.z);
+        lo = min(lo, d);
+        hi = max(hi, d);
+    }
+    let near = depth_key(max(lo, min(min(t.z.x, t.z.y), t.z.z)));
+    let far = depth_key(min(hi, max(max(t.z.x, t.z.y), t.z.z)));
+    return vec2u(near + min(~near, 64u), far - min(far, 64u));
+}
+
 // The tile's pixels' slots: pixel (column c, row r) of the tile keeps LAYER_SLOTS keys from
 // slot_base(c, r), in descending order (nearest first; 0: empty). In workgroup memory: 16
 // pixels' slots per thread would not stay in registers, and this is the thread's own part.
@@ -136,33 +155,34 @@ fn slot_base(c: u32, r: u32) -> u32 {
     return (r * TILE + c) * LAYER_SLOTS;
 }
 
-// Insert key k at the pixel whose slots start at b (the key pushed off the end is dropped: the
-// pixel's count says a later round takes it).
-fn insert(b: u32, k: u64) {
-    var x = k;
-    for (var i = 0u; i < LAYER_SLOTS; i++) {
-        let a = slots[b + i];
-        if (a == 0lu) {
-            slots[b + i] = x;
-            return;
-        }
-        slots[b + i] = max(a, x);
-        x = min(a, x);
+// Insert key k into the `fill` keys of the pixel whose slots start at b (with all LAYER_SLOTS
+// filled, the farthest is dropped: the pixel's count says a later round takes it), from the
+// far end: the walk goes near to far where it can, so most keys land at the end at the cost of
+// one comparison (shifting every slot from the front costs a CPU backend far more).
+fn insert(b: u32, k: u64, fill: u32) {
+    var i = min(fill, LAYER_SLOTS - 1u);
+    while (i > 0u && slots[b + i - 1u] < k) {
+        slots[b + i] = slots[b + i - 1u];
+        i--;
     }
+    slots[b + i] = k;
 }
 
 // Per row of the thread's column: the opaque surface's depth key, the round's limit (0: the
-// pixel is done or outside the image) and the fragments counted.
+// pixel is done or outside the image), the fragments counted and (after the first round)
+// those left behind the limit (composite's layer_left).
 var<private> opaque: array<u32, TILE>;
 var<private> limit: array<u64, TILE>;
 var<private> count: array<u32, TILE>;
+var<private> left: array<u32, TILE>;
 
 // Count t's fragments down column x (rows from y0) that lie between the opaque surface and the
-// round's limit, and insert those nearer than the pixel's last slot.
-fn walk(t: RasterTri, x: i32, y0: i32, c: u32) {
+// round's limit, and insert those nearer than the pixel's last slot; whether any was.
+fn walk(t: RasterTri, x: i32, y0: i32, c: u32) -> bool {
     if (x < t.bbox.x || x > t.bbox.z) {
-        return;
+        return false;
     }
+    var inserted = false;
     let p0 = pixel_centre(x, y0);
     var e = vec3<i64>(edge(t.v1, t.v2, p0), edge(t.v2, t.v0, p0), edge(t.v0, t.v1, p0));
     let st = 256li * vec3<i64>(i64(t.v2.x - t.v1.x), i64(t.v0.x - t.v2.x), i64(t.v1.x - t.v0.x));
@@ -177,33 +197,94 @@ fn walk(t: RasterTri, x: i32, y0: i32, c: u32) {
             let dk = depth_key(d);
             let key = (u64(dk) << 32u) | ik;
             if (d <= 1.0 && dk > opaque[r] && key < limit[r]) {
-                count[r] += 1u;
                 let sb = slot_base(c, r);
                 if (key > slots[sb + LAYER_SLOTS - 1u]) {
-                    insert(sb, key);
+                    insert(sb, key, count[r]);
+                    inserted = true;
                 }
+                count[r] += 1u;
             }
         }
         e += st;
     }
+    return inserted;
 }
 
-// The n list entries from `first`, nearest first where they are ordered by depth either way:
-// a key nearer than a pixel's last slot costs an insertion, so the walk goes from the end
-// whose entry is nearer (layered scenes often list their layers in depth order).
+// After the first round, the smallest key a later list entry must beat for the column to need
+// it (0: none can be skipped). A row is settled once it holds all the fragments it has left
+// (at most LAYER_SLOTS), or its slots are full, when only a key nearer than its last one
+// would change them; a done row settles nothing.
+fn settled_key(c: u32) -> u64 {
+    var need = 0xfffffffffffffffflu;
+    for (var r = 0u; r < TILE; r++) {
+        if (limit[r] != 0lu && count[r] < left[r]) {
+            need = min(need, select(0lu, slots[slot_base(c, r) + LAYER_SLOTS - 1u], count[r] >= LAYER_SLOTS));
+        }
+    }
+    return need;
+}
+
+// Whether the n list entries from `first` are walked from the end: a key nearer than a pixel's
+// last slot costs an insertion, so the walk goes from the end whose entry is nearer (layered
+// scenes often list their layers in depth order).
+fn backwards(first: u32, n: u32) -> bool {
+    return farthest_key(records[tile_list[first + n - 1u]]) > farthest_key(records[tile_list[first]]);
+}
+
+// The i-th of the n entries from `first` in walk order.
+fn walk_entry(first: u32, n: u32, i: u32, back: bool) -> u32 {
+    return select(first + i, first + n - 1u - i, back);
+}
+
+// After the first round, per entry of the range (its place in tile_list) in tile_reach: the
+// nearest key of it and of every entry after it in walk order, so that a column stops walking
+// once nothing left can change its slots, and its own farthest key in the tile, so that an
+// entry every pixel has composited is skipped unread.
+fn fill_reach(first: u32, n: u32, x0: i32, y0: i32) {
+    if (n == 0u) {
+        return;
+    }
+    let back = backwards(first, n);
+    var reach = 0u;
+    for (var i = n; i > 0u; i--) {
+        let j = walk_entry(first, n, i - 1u, back);
+        let keys = tile_keys(records[tile_list[j]], x0, y0);
+        reach = max(reach, keys.x);
+        tile_reach[j] = vec2u(reach, keys.y);
+    }
+}
+
+// The n list entries from `first` in walk order (after the first round, those every pixel of
+// the tile has composited are skipped: farther than `bound` nowhere).
 fn walk_range(first: u32, n: u32, x: i32, y0: i32, c: u32, bound: u32) {
     if (n == 0u) {
         return;
     }
-    let t_first = records[tile_list[first]];
-    let t_last = records[tile_list[first + n - 1u]];
-    let backwards = farthest_key(t_last) > farthest_key(t_first);
+    let back = backwards(first, n);
+#ifdef FIRST_ROUND
     for (var i = 0u; i < n; i++) {
-        let t = records[tile_list[select(first + i, first + n - 1u - i, backwards)]];
-        if (farthest_key(t) <= bound) {
-            walk(t, x, y0, c);
+        walk(records[tile_list[walk_entry(first, n, i, back)]], x, y0, c);
+    }
+#else
+    // the entries at the walk's start that every pixel has composited, in a loop of their own:
+    // on a CPU backend a loop around walk() costs several times as much per entry, even where
+    // it is not called
+    var start = 0u;
+    while (start < n && tile_reach[walk_entry(first, n, start, back)].y > bound) {
+        start++;
+    }
+    var need = settled_key(c);
+    for (var i = start; i < n; i++) {
+        let j = walk_entry(first, n, i, back);
+        let reach = tile_reach[j];
+        if (((u64(reach.x) << 32u) | 0xfffffffflu) < need) {
+            return;                         // no entry left can change the column's slots
+        }
+        if (reach.y <= bound && walk(records[tile_list[j]], x, y0, c)) {
+            need = settled_key(c);
         }
     }
+#endif
 }
 
 // The tile's narrow entries, then its wide ones (the two ends of its list space).
@@ -234,9 +315,15 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
         limit[r] = select(0lu, ~key64(layer_limit[p]), inside);
 #endif
         count[r] = select(0u, layer_count[p], limit[r] != 0lu);
+#ifndef FIRST_ROUND
+        left[r] = select(0u, layer_left[p], limit[r] != 0lu);
+#endif
         let sb = slot_base(c, r);
         for (var i = 0u; i < LAYER_SLOTS; i++) {
-            slots[sb + i] = select(0lu, key64(layers[p * LAYER_SLOTS + i]), i < count[r]);
+            slots[sb + i] = 0lu;
+        }
+        for (var i = 0u; i < min(count[r], LAYER_SLOTS); i++) {
+            slots[sb + i] = key64(layers[p * LAYER_SLOTS + i]);     // an earlier chunk's
         }
         live += select(0u, 1u, limit[r] != 0lu);
         far = max(far, u32(limit[r] >> 32u));
@@ -246,12 +333,20 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
     // the largest depth key of the tile's limits: a triangle nearer than that everywhere was
     // composited in an earlier round at every pixel of the tile
     let bound = workgroupUniformLoad(&bound_key);
+    let first = tile_offset[tile];
+    let end = first + tile_count[tile];
+#ifndef FIRST_ROUND
+    if (c == 0u) {
+        let x0 = x - i32(c);
+        fill_reach(first, tile_fill[tile], x0, y0);
+        fill_reach(end - tile_wide[tile], tile_wide[tile], x0, y0);
+    }
+    storageBarrier();
+#endif
     if (live == 0u) {
         return;                             // every fragment of this column is composited
     }
     let count0 = count;
-    let first = tile_offset[tile];
-    let end = first + tile_count[tile];
     walk_range(first, tile_fill[tile], x, y0, c, bound);
     walk_range(end - tile_wide[tile], tile_wide[tile], x, y0, c, bound);
     for (var r = 0u; r < TILE; r++) {
