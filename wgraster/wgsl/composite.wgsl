@@ -51,15 +51,14 @@ var<private> n: array<u32, SHADE_BLOCK>;
 var<private> shown: array<u32, SHADE_BLOCK>;
 var<private> acc: array<vec4f, SHADE_BLOCK>;
 
-// Composite triangle t's fragment at pixel k of the block (cursor k shows t) and advance its
-// cursor.
-fn composite_fragment(k: u32, t: Tri, origin: vec2u) {
+// Composite triangle t's fragment at pixel k of the block (cursor k shows t; its material's
+// alpha mode and cutoff) and advance its cursor.
+fn composite_fragment(k: u32, t: Tri, mode: u32, cutoff: f32, origin: vec2u) {
     let p = pixel[k];
     let s = shade_surface(t, pixel_ndc(vec2f(block_pixel(origin, k)) + 0.5));
     var alpha = clamp(s.alpha, 0.0, 1.0);
-    let mode = materials[t.mi].alpha_mode;
     if (mode == ALPHA_MASK) {
-        alpha = select(0.0, 1.0, s.alpha >= materials[t.mi].alpha_cutoff);
+        alpha = select(0.0, 1.0, s.alpha >= cutoff);
     }
     var a = acc[k];
 #ifdef AOV_NEAREST
@@ -151,9 +150,11 @@ fn composite_block(b: u32) -> u32 {
             break;
         }
         let t = load_triangle(id);
+        let mode = materials[t.mi].alpha_mode;
+        let cutoff = materials[t.mi].alpha_cutoff;
         for (var k = 0u; k < SHADE_BLOCK; k++) {
             if (cursor[k] < n[k] && shown[k] == id) {
-                composite_fragment(k, t, origin);
+                composite_fragment(k, t, mode, cutoff, origin);
             }
         }
     }
