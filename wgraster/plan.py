@@ -322,11 +322,12 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
     aovs = frozenset({"AOV_NEAREST"}) if c.aovs_nearest else frozenset()
     for r in range(c.layer_rounds):
         first = frozenset({"FIRST_ROUND"}) if r == 0 else frozenset()
-        tile = dispatch("raster_layers", first, {
+        binned = r == 0 or len(c.chunks) > 1     # the binning is run (and sorted) this round
+        tile = dispatch("raster_layers", first | ({"SORT"} if binned else set()), {
             "frame_uniform": "frame", "vis": centre, **TILE_LISTS,
             **same("layers", "layer_count", "layer_limit", "layer_left", "tile_reach")},
             indirect=("dispatch", 4 * DISPATCH_RASTER_TILE), label="layers raster_layers")
-        if r == 0 or len(c.chunks) > 1:
+        if binned:
             steps += _raster(Bind("frame"), Bind("vis"), vis_path | {"LAYERED"}, c.chunks, "layers ", binning,
                              culling, 0, tile)
         else:

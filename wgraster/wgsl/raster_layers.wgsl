@@ -37,7 +37,11 @@ var<private> frame: Frame;
 @group(0) @binding(27) var<storage, read> tile_fill: array<u32>;
 @group(0) @binding(28) var<storage, read> tile_wide: array<u32>;
 @group(0) @binding(29) var<storage, read> tile_queue: array<u32>;
+#ifdef DEPTH_ONLY
 @group(0) @binding(30) var<storage, read> tile_list: array<u32>;
+#else
+@group(0) @binding(30) var<storage, read_write> tile_list: array<u32>;      // SORT: sorted in place
+#endif
 @group(0) @binding(31) var<storage, read> status: array<u32>;
 #ifdef DEPTH_ONLY
 @group(0) @binding(32) var<storage, read_write> depth_target: array<u32>;
@@ -119,13 +123,6 @@ fn key64(k: vec2u) -> u64 {
 
 fn key_words(k: u64) -> vec2u {
     return vec2u(u32(k & 0xfffffffflu), u32(k >> 32u));
-}
-
-// The smallest depth key any fragment of t can have (its farthest vertex's, less a margin for
-// the rounding of interpolated depths).
-fn farthest_key(t: RasterTri) -> u32 {
-    let k = depth_key(max(max(t.z.x, t.z.y), t.z.z));
-    return k - min(k, 64u);
 }
 
 // The depth keys t's fragments can have at the pixels of the tile from pixel (x0, y0): its
@@ -224,63 +221,83 @@ fn settled_key(c: u32) -> u64 {
     return need;
 }
 
-// Whether the n list entries from `first` are walked from the end: a key nearer than a pixel's
-// last slot costs an insertion, so the walk goes from the end whose entry is nearer (layered
-// scenes often list their layers in depth order).
-fn backwards(first: u32, n: u32) -> bool {
-    return farthest_key(records[tile_list[first + n - 1u]]) > farthest_key(records[tile_list[first]]);
-}
-
-// The i-th of the n entries from `first` in walk order.
-fn walk_entry(first: u32, n: u32, i: u32, back: bool) -> u32 {
-    return select(first + i, first + n - 1u - i, back);
-}
-
-// After the first round, per entry of the range (its place in tile_list) in tile_reach: the
-// nearest key of it and of every entry after it in walk order, so that a column stops walking
-// once nothing left can change its slots, and its own farthest key in the tile, so that an
-// entry every pixel has composited is skipped unread.
-fn fill_reach(first: u32, n: u32, x0: i32, y0: i32) {
-    if (n == 0u) {
-        return;
-    }
-    let back = backwards(first, n);
-    var reach = 0u;
-    for (var i = n; i > 0u; i--) {
-        let j = walk_entry(first, n, i - 1u, back);
-        let keys = tile_keys(records[tile_list[j]], x0, y0);
-        reach = max(reach, keys.x);
-        tile_reach[j] = vec2u(reach, keys.y);
+// SORT (the round after the binning): the tile_keys of each of the n entries from `first` into
+// tile_reach, every thread a share; then the entries sorted nearest key first, in place with
+// their keys, by a bitonic network (a list of n entries padded to a power of two with
+// entries farther than any, whose compare-exchanges are skipped), every thread a share of
+// each stage. The walk then meets the fragments near to far where the list allows, so most
+// insertions land at a pixel's last slot, and after the first round a column can stop once
+// the next entry's nearest key cannot reach its slots. The order changes nothing but the
+// time: each pixel keeps its nearest keys whatever the order.
+fn entry_keys(first: u32, n: u32, x0: i32, y0: i32, c: u32) {
+    for (var i = c; i < n; i += TILE) {
+        tile_reach[first + i] = tile_keys(records[tile_list[first + i]], x0, y0);
     }
 }
 
-// The n list entries from `first` in walk order (after the first round, those every pixel of
-// the tile has composited are skipped: farther than `bound` nowhere).
+// Entries a < b of tile_list in order: the one with the nearer key first.
+fn exchange(a: u32, b: u32) {
+    let ka = tile_reach[a];
+    let kb = tile_reach[b];
+    if (kb.x > ka.x) {
+        tile_reach[a] = kb;
+        tile_reach[b] = ka;
+        let la = tile_list[a];
+        tile_list[a] = tile_list[b];
+        tile_list[b] = la;
+    }
+}
+
+fn sort_entries(first: u32, n: u32, c: u32) {
+    var size = 1u;
+    while (size < n) {
+        size <<= 1u;
+    }
+    for (var k = 2u; k <= size; k <<= 1u) {
+        let half = k >> 1u;
+        for (var i = c; i < (size >> 1u); i += TILE) {
+            let a = (i / half) * k + i % half;
+            let b = (i / half) * k + k - 1u - i % half;
+            if (b < n) {
+                exchange(first + a, first + b);
+            }
+        }
+        storageBarrier();
+        for (var h = k >> 2u; h > 0u; h >>= 1u) {
+            for (var i = c; i < (size >> 1u); i += TILE) {
+                let a = (i / h) * 2u * h + i % h;
+                if (a + h < n) {
+                    exchange(first + a, first + a + h);
+                }
+            }
+            storageBarrier();
+        }
+    }
+}
+
+// The n list entries from `first`, nearest key first (SORT). After the first round, those
+// every pixel of the tile has composited are skipped (their farthest key in the tile is nearer
+// than every pixel's limit: `bound`), and the walk stops once the next entry's nearest key is
+// farther than what the column still needs (settled_key).
 fn walk_range(first: u32, n: u32, x: i32, y0: i32, c: u32, bound: u32) {
-    if (n == 0u) {
-        return;
-    }
-    let back = backwards(first, n);
 #ifdef FIRST_ROUND
-    for (var i = 0u; i < n; i++) {
-        walk(records[tile_list[walk_entry(first, n, i, back)]], x, y0, c);
+    for (var j = first; j < first + n; j++) {
+        walk(records[tile_list[j]], x, y0, c);
     }
 #else
-    // the entries at the walk's start that every pixel has composited, in a loop of their own:
-    // on a CPU backend a loop around walk() costs several times as much per entry, even where
-    // it is not called
-    var start = 0u;
-    while (start < n && tile_reach[walk_entry(first, n, start, back)].y > bound) {
-        start++;
+    // the skipped entries at the start in a loop of their own: on a CPU backend a loop around
+    // walk() costs several times as much per entry, even where it is not called
+    var j = first;
+    while (j < first + n && tile_reach[j].y > bound) {
+        j++;
     }
     var need = settled_key(c);
-    for (var i = start; i < n; i++) {
-        let j = walk_entry(first, n, i, back);
-        let reach = tile_reach[j];
-        if (((u64(reach.x) << 32u) | 0xfffffffflu) < need) {
+    for (; j < first + n; j++) {
+        let keys = tile_reach[j];
+        if (((u64(keys.x) << 32u) | 0xfffffffflu) < need) {
             return;                         // no entry left can change the column's slots
         }
-        if (reach.y <= bound && walk(records[tile_list[j]], x, y0, c)) {
+        if (keys.y <= bound && walk(records[tile_list[j]], x, y0, c)) {
             need = settled_key(c);
         }
     }
@@ -335,13 +352,13 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
     let bound = workgroupUniformLoad(&bound_key);
     let first = tile_offset[tile];
     let end = first + tile_count[tile];
-#ifndef FIRST_ROUND
-    if (c == 0u) {
-        let x0 = x - i32(c);
-        fill_reach(first, tile_fill[tile], x0, y0);
-        fill_reach(end - tile_wide[tile], tile_wide[tile], x0, y0);
-    }
+#ifdef SORT
+    let x0 = x - i32(c);
+    entry_keys(first, tile_fill[tile], x0, y0, c);
+    entry_keys(end - tile_wide[tile], tile_wide[tile], x0, y0, c);
     storageBarrier();
+    sort_entries(first, tile_fill[tile], c);
+    sort_entries(end - tile_wide[tile], tile_wide[tile], c);
 #endif
     if (live == 0u) {
         return;                             // every fragment of this column is composited
