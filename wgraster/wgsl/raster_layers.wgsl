@@ -47,7 +47,7 @@ var<private> frame: Frame;
 @group(0) @binding(32) var<storage, read_write> depth_target: array<u32>;
 #else
 @group(0) @binding(32) var<storage, read> vis: array<u32>;
-@group(0) @binding(33) var<storage, read_write> layers: array<vec2u>;
+@group(0) @binding(33) var<storage, read_write> layers: array<vec4u>;       // two keys each
 @group(0) @binding(34) var<storage, read_write> layer_count: array<u32>;
 @group(0) @binding(35) var<storage, read> layer_limit: array<vec2u>;
 @group(0) @binding(38) var<storage, read> layer_left: array<u32>;
@@ -335,12 +335,16 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
 #ifndef FIRST_ROUND
         left[r] = select(0u, layer_left[p], limit[r] != 0lu);
 #endif
+        // an earlier chunk's keys, in pairs; the slots past the count are never read but for
+        // the last one, which says whether they are all full (0: not)
         let sb = slot_base(c, r);
-        for (var i = 0u; i < LAYER_SLOTS; i++) {
-            slots[sb + i] = 0lu;
+        for (var i = 0u; i < min(count[r], LAYER_SLOTS); i += 2u) {
+            let pair = layers[(p * LAYER_SLOTS + i) / 2u];
+            slots[sb + i] = key64(pair.xy);
+            slots[sb + i + 1u] = key64(pair.zw);
         }
-        for (var i = 0u; i < min(count[r], LAYER_SLOTS); i++) {
-            slots[sb + i] = key64(layers[p * LAYER_SLOTS + i]);     // an earlier chunk's
+        if (count[r] < LAYER_SLOTS) {
+            slots[sb + LAYER_SLOTS - 1u] = 0lu;
         }
         live += select(0u, 1u, limit[r] != 0lu);
         far = max(far, u32(limit[r] >> 32u));
@@ -370,9 +374,11 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
         if (count[r] != count0[r]) {
             let p = u32(y0 + i32(r)) * frame.size.x + u32(x);
             layer_count[p] = count[r];
+            // every slot, in pairs (one store each: a CPU backend pays per store, not per
+            // byte); those past the count hold stale keys that no pass reads
             let sb = slot_base(c, r);
-            for (var i = 0u; i < min(count[r], LAYER_SLOTS); i++) {
-                layers[p * LAYER_SLOTS + i] = key_words(slots[sb + i]);
+            for (var i = 0u; i < LAYER_SLOTS; i += 2u) {
+                layers[(p * LAYER_SLOTS + i) / 2u] = vec4u(key_words(slots[sb + i]), key_words(slots[sb + i + 1u]));
             }
         }
     }
