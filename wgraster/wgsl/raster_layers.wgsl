@@ -4,17 +4,22 @@
 //
 // Camera view: TILE threads, one per column of the tile (as raster_tile: a list entry's
 // fetch, bbox test and edge set-up are made once per 16 pixels, its edge functions stepped
-// down the rows by additions). Keeps, per pixel and round, the LAYER_SLOTS nearest fragments that lie in
-// front of the opaque surface (the visibility key at the pixel centre: vis) and behind the
-// pixel's limit (the farthest fragment of the previous round; FIRST_ROUND: none), sorted
-// nearest first as (~depth << 32 | ~id) keys, and counts every such fragment. Chunks of one
+// down the rows by additions). Keeps, per pixel and round, the LAYER_SLOTS nearest fragments
+// that lie in front of the opaque surface (the visibility key at the pixel centre: vis) and
+// behind the pixel's limit (the farthest fragment of the previous round; FIRST_ROUND: none),
+// sorted nearest first as (~depth << 32 | ~id) keys. The first round counts every such
+// fragment (composite turns the count into the fragments left, layer_left); a later round
+// counts those it meets and stops where the rest cannot matter (walk_range). Chunks of one
 // round merge into the same slots. composite shades and composites the kept fragments and
 // sets the limit of the next round, so every fragment is composited once, however many a
 // pixel has (rounds = ceil(most fragments at a pixel / LAYER_SLOTS)).
 // Reads: frame, records, tile_offset, tile_count, tile_fill, tile_wide, tile_queue,
-//        tile_list, status, vis (the opaque keys: layer 0), layer_limit; layers and
-//        layer_count from the round's earlier chunks.
-// Writes: layers (LAYER_SLOTS keys per pixel, nearest first), layer_count.
+//        status, vis (the opaque keys: layer 0), layer_limit, layer_left (after the first
+//        round); layers and layer_count from the round's earlier chunks; tile_list and
+//        tile_reach (after the round that sorted them).
+// Writes: layers (LAYER_SLOTS keys per pixel, nearest first), layer_count; SORT: tile_list
+//         (each tile's ranges sorted nearest first) and tile_reach (each entry's depth keys
+//         in its tile).
 //
 // DEPTH_ONLY (a shadow map, mask materials): TILE x TILE threads, one per texel; each keeps the nearest fragment whose
 // alpha (shared/shading.wgsl's surface_alpha, through the shadow view's rays) is at least
