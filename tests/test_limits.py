@@ -9,6 +9,7 @@ import pytest
 from conftest import ndc_camera
 
 import wgraster as wr
+from wgraster.layouts import TILE_REACH_BYTES
 from wgraster.packing import CHUNK_STRIDE
 from wgraster.plan import Dispatch
 
@@ -94,3 +95,17 @@ def test_shade_grid_with_two_rows_of_workgroups(renderer):
     y, x = np.mgrid[0:h, 0:w]
     np.testing.assert_array_equal(f.triangle_id, 2 * ((y // 2) * w + x) + y % 2)
     assert (f.color[..., 3] == 255).all() and (f.color[..., :3].sum(-1) > 0).all()
+
+
+@pytest.mark.parametrize("layered", [False, True])
+def test_grown_tile_lists_stay_within_the_binding_limit(layered):
+    """After an overflow the tile lists grow up to the binding limit, and with mask or blend
+    materials so that tile_reach (TILE_REACH_BYTES per entry) fits too; past it, the
+    triangles are split into smaller chunks instead."""
+    with wr.Renderer() as r:
+        r.pool.max_binding = 1 << 16
+        chunk = r.chunk_triangles
+        r._grow(0, 10_000, 0, layered)
+        entry = TILE_REACH_BYTES if layered else 4
+        assert r.list_capacity * entry <= r.pool.max_binding
+        assert (r.chunk_triangles < chunk) == (10_000 > r.pool.max_binding // entry)

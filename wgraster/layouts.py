@@ -266,6 +266,7 @@ ChunkSlot = struct(CHUNK_STRIDE, ("chunk", Chunk, 0))
 LIGHTS_BYTES = MAX_LIGHTS * Light.itemsize     # the lights uniform (a multiple of 16 bytes a Light)
 RECORD_BYTES = RasterTri.itemsize
 CLIP_ENTRY_BYTES = ClipEntry.itemsize
+TILE_REACH_BYTES = VEC2U.itemsize     # per tile-list entry: its depth keys in the tile (raster_layers)
 CLUSTER_BYTES = Cluster.itemsize
 COHERENT_BLOCK_BYTES = CoherentBlock.itemsize
 FEW_BLOCK_BYTES = FewBlock.itemsize

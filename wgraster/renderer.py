@@ -41,6 +41,7 @@ from .layouts import (
     STATUS_LIST_MAX,
     STATUS_NONFINITE,
     STATUS_RECORDS_MAX,
+    TILE_REACH_BYTES,
 )
 from .packing import pack_textures
 from .plan import Step, build_plan
@@ -439,7 +440,7 @@ class Renderer:
                 break
             if status[STATUS_FLAGS]:
                 self._grow(int(status[STATUS_RECORDS_MAX]), int(status[STATUS_LIST_MAX]),
-                           int(status[STATUS_CLIP_MAX]))
+                           int(status[STATUS_CLIP_MAX]), bool(config.layered))
         timings[TOTAL] = (time.perf_counter() - t_start) * 1e3
         self._image = (camera.height, camera.width)
         frame = Frame.from_buffers(camera, outputs, data, timings, meta={
@@ -449,14 +450,15 @@ class Renderer:
         frame.buffers = {b: self.pool.typed(b, data[b], self._image) for b in read}
         return frame
 
-    def _grow(self, records: int, entries: int, clipped: int) -> None:
+    def _grow(self, records: int, entries: int, clipped: int, layered: bool) -> None:
         """After an overflow: enlarge the record / tile-list / clip-list buffers to what the
         frame needed, or split the triangles into smaller chunks when that would pass the
-        binding limit."""
+        binding limit (``layered``: the frame also has tile_reach, TILE_REACH_BYTES per
+        tile-list entry)."""
         self.retries += 1
         max_binding = self.pool.max_binding
         max_records = max_binding // RECORD_BYTES
-        max_entries = max_binding // 4
+        max_entries = max_binding // (TILE_REACH_BYTES if layered else 4)
         max_clipped = max_binding // CLIP_ENTRY_BYTES
         self.clip_capacity = min(max_clipped, max(self.clip_capacity, int(clipped * 1.25) + 64))
         if records > max_records or entries > max_entries:

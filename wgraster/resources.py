@@ -18,6 +18,7 @@ from .layouts import (
     FEW_BLOCK_BYTES,
     RECORD_BYTES,
     STATUS_WORDS,
+    TILE_REACH_BYTES,
 )
 from .plan import DISPATCH_BYTES, GRID_WORDS
 
@@ -138,9 +139,10 @@ BUFFERS: dict[str, BufferSpec] = {
     "tile_queue": BufferSpec(STORAGE, _tiles),
     "records": BufferSpec(STORAGE, lambda c: c.record_capacity * RECORD_BYTES, exact=False, dtype=L.RasterTri),
     "tile_list": BufferSpec(STORAGE, lambda c: c.list_capacity * 4, exact=False),
-    # layered materials (raster_layers): per list entry the nearest key of it and the entries
-    # after it in the tile, and its own farthest key there
-    "tile_reach": BufferSpec(STORAGE, lambda c: c.list_capacity * 8, exact=False, when=_layered, dtype=L.VEC2U),
+    # layered materials (raster_layers): per list entry its nearest and farthest depth key in
+    # its tile
+    "tile_reach": BufferSpec(STORAGE, lambda c: c.list_capacity * TILE_REACH_BYTES, exact=False, when=_layered,
+                             dtype=L.VEC2U),
     "clip_list": BufferSpec(STORAGE, lambda c: c.clip_capacity * CLIP_ENTRY_BYTES, exact=False,
                             dtype=L.ClipEntry),
     "cluster_list": BufferSpec(STORAGE, lambda c: (-(-c.chunk_triangles // CLUSTER) + 1) * 4),

@@ -43,18 +43,19 @@
 
 var<workgroup> most: atomic<u32>;
 
-// The block's pixels: index (0: outside the image), fragments of this round left to
-// composite (cursor .. n), the triangle at the cursor and the running (C, A).
-var<private> pixel: array<u32, SHADE_BLOCK>;
+// The block's pixels: index in the image, the fragments of this round left to composite
+// (cursor .. kept; kept is 0 outside the image), the triangle at the cursor and the running
+// (C, A).
+var<private> pixel_index: array<u32, SHADE_BLOCK>;
 var<private> cursor: array<u32, SHADE_BLOCK>;
-var<private> n: array<u32, SHADE_BLOCK>;
+var<private> kept: array<u32, SHADE_BLOCK>;
 var<private> shown: array<u32, SHADE_BLOCK>;
 var<private> acc: array<vec4f, SHADE_BLOCK>;
 
 // Composite triangle t's fragment at pixel k of the block (cursor k shows t; its material's
 // alpha mode and cutoff) and advance its cursor.
 fn composite_fragment(k: u32, t: Tri, mode: u32, cutoff: f32, origin: vec2u) {
-    let p = pixel[k];
+    let p = pixel_index[k];
     let s = shade_surface(t, pixel_ndc(vec2f(block_pixel(origin, k)) + 0.5));
     var alpha = clamp(s.alpha, 0.0, 1.0);
     if (mode == ALPHA_MASK) {
@@ -74,11 +75,11 @@ fn composite_fragment(k: u32, t: Tri, mode: u32, cutoff: f32, origin: vec2u) {
     var next = cursor[k] + 1u;
     if (mode == ALPHA_MASK && alpha == 1.0) {
         a.a = 1.0;          // nothing behind a kept cut-out shows
-        next = n[k];
+        next = kept[k];
     }
     acc[k] = a;
     cursor[k] = next;
-    if (next < n[k]) {
+    if (next < kept[k]) {
         shown[k] = ~layers[p * LAYER_SLOTS + next].x;
     }
 }
@@ -86,7 +87,7 @@ fn composite_fragment(k: u32, t: Tri, mode: u32, cutoff: f32, origin: vec2u) {
 // The pixel's outputs after this round, the fragments it has left behind this round's and the
 // next round's limit.
 fn finish_pixel(k: u32) {
-    let p = pixel[k];
+    let p = pixel_index[k];
     let count = layer_count[p];
     let a = acc[k];
     layer_accum[p] = a;
@@ -125,9 +126,9 @@ fn composite_block(b: u32) -> u32 {
             }
 #endif
         }
-        pixel[k] = p;
+        pixel_index[k] = p;
         cursor[k] = 0u;
-        n[k] = min(count, LAYER_SLOTS);
+        kept[k] = min(count, LAYER_SLOTS);
         most_here = max(most_here, count);
         if (count > 0u) {
             shown[k] = ~layers[p * LAYER_SLOTS].x;
@@ -141,7 +142,7 @@ fn composite_block(b: u32) -> u32 {
     loop {
         var id = 0xffffffffu;
         for (var k = 0u; k < SHADE_BLOCK; k++) {
-            if (cursor[k] < n[k]) {
+            if (cursor[k] < kept[k]) {
                 id = shown[k];
                 break;
             }
@@ -153,13 +154,13 @@ fn composite_block(b: u32) -> u32 {
         let mode = materials[t.mi].alpha_mode;
         let cutoff = materials[t.mi].alpha_cutoff;
         for (var k = 0u; k < SHADE_BLOCK; k++) {
-            if (cursor[k] < n[k] && shown[k] == id) {
+            if (cursor[k] < kept[k] && shown[k] == id) {
                 composite_fragment(k, t, mode, cutoff, origin);
             }
         }
     }
     for (var k = 0u; k < SHADE_BLOCK; k++) {
-        if (n[k] > 0u) {
+        if (kept[k] > 0u) {
             finish_pixel(k);
         }
     }

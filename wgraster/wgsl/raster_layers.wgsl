@@ -148,9 +148,12 @@ fn tile_keys(t: RasterTri, x0: i32, y0: i32) -> vec2u {
 }
 
 // The tile's pixels' slots: pixel (column c, row r) of the tile keeps LAYER_SLOTS keys from
-// slot_base(c, r), in descending order (nearest first; 0: empty). In workgroup memory: 16
-// pixels' slots per thread would not stay in registers, and this is the thread's own part.
+// slot_base(c, r), in descending order (nearest first): the first min(count, LAYER_SLOTS)
+// hold keys, the others anything but the last, which is 0 until all are full. In workgroup
+// memory: 16 pixels' slots per thread would not stay in registers, and this is the thread's
+// own part.
 var<workgroup> slots: array<u64, TILE * TILE * LAYER_SLOTS>;
+const_assert LAYER_SLOTS % 2u == 0u;        // layers are loaded and stored in pairs
 var<workgroup> bound_key: atomic<u32>;
 
 fn slot_base(c: u32, r: u32) -> u32 {
@@ -299,7 +302,7 @@ fn walk_range(first: u32, n: u32, x: i32, y0: i32, c: u32, bound: u32) {
     var need = settled_key(c);
     for (; j < first + n; j++) {
         let keys = tile_reach[j];
-        if (((u64(keys.x) << 32u) | 0xfffffffflu) < need) {
+        if (((u64(keys.x) << 32u) | 0xfffffffflu) <= need) {
             return;                         // no entry left can change the column's slots
         }
         if (keys.y <= bound && walk(records[tile_list[j]], x, y0, c)) {
@@ -380,7 +383,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
             let p = u32(y0 + i32(r)) * frame.size.x + u32(x);
             layer_count[p] = count[r];
             // every slot, in pairs (one store each: a CPU backend pays per store, not per
-            // byte); those past the count hold stale keys that no pass reads
+            // byte); those past the count hold stale keys that no pass uses
             let sb = slot_base(c, r);
             for (var i = 0u; i < LAYER_SLOTS; i += 2u) {
                 layers[(p * LAYER_SLOTS + i) / 2u] = vec4u(key_words(slots[sb + i]), key_words(slots[sb + i + 1u]));
