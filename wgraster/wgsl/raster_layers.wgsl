@@ -180,6 +180,9 @@ var<private> opaque: array<u32, TILE>;
 var<private> limit: array<u64, TILE>;
 var<private> count: array<u32, TILE>;
 var<private> left: array<u32, TILE>;
+// After the first round: the live rows that have met fewer than min(left, LAYER_SLOTS)
+// fragments (while any has, nothing can be skipped: settled_key is 0, and not computed).
+var<private> unfilled: u32;
 
 // Count t's fragments down column x (rows from y0) that lie between the opaque surface and the
 // round's limit, and insert those nearer than the pixel's last slot; whether any was.
@@ -208,6 +211,11 @@ fn walk(t: RasterTri, x: i32, y0: i32, c: u32) -> bool {
                     inserted = true;
                 }
                 count[r] += 1u;
+#ifndef FIRST_ROUND
+                if (count[r] == min(left[r], LAYER_SLOTS)) {
+                    unfilled -= 1u;
+                }
+#endif
             }
         }
         e += st;
@@ -299,13 +307,13 @@ fn walk_range(first: u32, n: u32, x: i32, y0: i32, c: u32, bound: u32) {
     while (j < first + n && tile_reach[j].y > bound) {
         j++;
     }
-    var need = settled_key(c);
+    var need = select(0lu, settled_key(c), unfilled == 0u);
     for (; j < first + n; j++) {
         let keys = tile_reach[j];
         if (((u64(keys.x) << 32u) | 0xfffffffflu) <= need) {
             return;                         // no entry left can change the column's slots
         }
-        if (keys.y <= bound && walk(records[tile_list[j]], x, y0, c)) {
+        if (keys.y <= bound && walk(records[tile_list[j]], x, y0, c) && unfilled == 0u) {
             need = settled_key(c);
         }
     }
@@ -329,6 +337,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
     }
     var live = 0u;
     var far = 0u;
+    unfilled = 0u;
     for (var r = 0u; r < TILE; r++) {
         let y = y0 + i32(r);
         let inside = x < i32(frame.size.x) && y < i32(frame.size.y);
@@ -342,6 +351,7 @@ fn main(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_index) c: u
         count[r] = select(0u, layer_count[p], limit[r] != 0lu);
 #ifndef FIRST_ROUND
         left[r] = select(0u, layer_left[p], limit[r] != 0lu);
+        unfilled += select(0u, 1u, count[r] < min(left[r], LAYER_SLOTS));
 #endif
         // an earlier chunk's keys, in pairs; the slots past the count are never read but for
         // the last one, which says whether they are all full (0: not)
