@@ -221,11 +221,11 @@ def test_nodes_moved_between_frames_are_drawn_where_they_are(renderer):
         assert getattr(again, name).tobytes() == getattr(first, name).tobytes(), name
 
 
-def test_frames_that_move_only_the_camera_skip_transform_and_match_a_fresh_renderer(renderer):
+def test_frames_that_move_only_the_camera_skip_transform_and_match_a_recomputed_frame(renderer):
     """World-space vertices are recomputed only when the meshes or node transforms change:
     frames from other cameras (perspective, orthographic, one whose near plane cuts the
     floor, with a shadow-casting light) leave transform out and still give exactly what a
-    fresh renderer gives; moving a node or invalidate() brings it back."""
+    frame that recomputes them gives; moving a node or invalidate() brings it back."""
     sphere = wr.Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=2))
     scene = wr.Scene()
     ball = scene.add(sphere, material=wr.Material(color=(0.9, 0.3, 0.2)), transform=wr.translate(0, 0.2, 0))
@@ -237,28 +237,34 @@ def test_frames_that_move_only_the_camera_skip_transform_and_match_a_fresh_rende
             wr.Camera.orthographic_look_at((0, 4, 3), height_extent=4, width=64, height=64),
             wr.Camera.look_at((0, -0.9, 3), target=(0, -0.9, 0), width=72, height=48, near=0.5)]
 
+    # the reference: a renderer of its own that recomputes the world-space vertices every
+    # frame (one per check would spend most of the test opening devices)
+    reference = wr.Renderer()
+
     def check(cam, transformed):
         got = renderer.render(scene, cam, outputs=ALL, profile=True)
         assert ("transform" in got.timings) == transformed
-        with wr.Renderer() as fresh:
-            want = fresh.render(scene, cam, outputs=ALL)
+        reference.invalidate()
+        want = reference.render(scene, cam, outputs=ALL, profile=True)
+        assert "transform" in want.timings
         for name in ALL:
             assert getattr(got, name).tobytes() == getattr(want, name).tobytes(), name
         return got
 
-    renderer.render(scene, cams[0])
-    for cam in cams:
-        check(cam, transformed=False)
-    ball.transform = wr.translate(-1, 0.4, 0.5)
-    moved = check(cams[0], transformed=True)
-    assert (moved.instance_id == 0).any()
-    check(cams[1], transformed=False)
-    renderer.invalidate()
-    check(cams[1], transformed=True)
-    sphere.positions[:] *= 1.2      # edited in place: touch() makes it a new mesh
-    sphere.touch()
-    check(cams[1], transformed=True)
-    check(cams[2], transformed=False)
+    with reference:
+        renderer.render(scene, cams[0])
+        for cam in cams:
+            check(cam, transformed=False)
+        ball.transform = wr.translate(-1, 0.4, 0.5)
+        moved = check(cams[0], transformed=True)
+        assert (moved.instance_id == 0).any()
+        check(cams[1], transformed=False)
+        renderer.invalidate()
+        check(cams[1], transformed=True)
+        sphere.positions[:] *= 1.2      # edited in place: touch() makes it a new mesh
+        sphere.touch()
+        check(cams[1], transformed=True)
+        check(cams[2], transformed=False)
 
 
 def test_scene_graph_composes_parent_transforms(renderer):
