@@ -2,7 +2,9 @@
 # One-stop set-up and entry point on Debian/Ubuntu:
 #   ./run.sh demo [OUT.png]   install what is missing, render the built-in demo scene
 #   ./run.sh test [ARGS...]   install what is missing, run the test suite on every core (pytest ARGS;
-#                             --slow adds the slow tests, -n 0 runs in one process)
+#                             --slow adds the slow tests, -n 0 runs in one process; each test file
+#                             goes to one worker, which then compiles the file's shader variants
+#                             once rather than once per worker)
 #   ./run.sh bench [ARGS...]  install what is missing, run the benchmark (benchmarks/bench.py ARGS;
 #                             --help lists them)
 # It installs the Vulkan CPU driver (apt: mesa-vulkan-drivers) and python3-venv when absent,
@@ -35,7 +37,7 @@ cmd="${1:-demo}"
 shift || true
 case "$cmd" in
   demo)  exec .venv/bin/wgraster render -o "${1:-demo.png}" ;;
-  test)  exec .venv/bin/python -m pytest -q -n auto "$@" ;;
+  test)  exec .venv/bin/python -m pytest -q -n auto --dist loadfile "$@" ;;
   bench) exec .venv/bin/python benchmarks/bench.py "$@" ;;
   *) echo "usage: ./run.sh demo [OUT.png] | test [PYTEST ARGS] | bench [ARGS]" >&2; exit 2 ;;
 esac
