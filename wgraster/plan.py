@@ -322,7 +322,7 @@ def _layers(c: FrameConfig, vis_path: frozenset[str], centre: Bind, binning: fro
     aovs = frozenset({"AOV_NEAREST"}) if c.aovs_nearest else frozenset()
     for r in range(c.layer_rounds):
         first = frozenset({"FIRST_ROUND"}) if r == 0 else frozenset()
-        binned = r == 0 or len(c.chunks) > 1     # the binning is run (and sorted) this round
+        binned = r == 0 or len(c.chunks) > 1     # round r runs (and sorts) the binning
         tile = dispatch("raster_layers", first | ({"SORT"} if binned else set()), {
             "frame_uniform": "frame", "vis": centre, **TILE_LISTS,
             **same("layers", "layer_count", "layer_limit", "layer_left", "tile_reach")},

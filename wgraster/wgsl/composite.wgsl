@@ -43,7 +43,7 @@
 
 var<workgroup> most: atomic<u32>;
 
-// The block's pixels: index in the image, the fragments of this round left to composite
+// The block's pixels: index in the image, the fragments of the current round left to composite
 // (cursor .. kept; kept is 0 outside the image), the triangle at the cursor and the running
 // (C, A).
 var<private> pixel_index: array<u32, SHADE_BLOCK>;
@@ -84,7 +84,7 @@ fn composite_fragment(k: u32, t: Tri, mode: u32, cutoff: f32, origin: vec2u) {
     }
 }
 
-// The pixel's outputs after this round, the fragments it has left behind this round's and the
+// The pixel's outputs after the current round, the fragments it has left behind the round's and the
 // next round's limit.
 fn finish_pixel(k: u32) {
     let p = pixel_index[k];
